@@ -1,0 +1,46 @@
+"""Atomic checkpoints: a crash mid-write never leaves a truncated file where a good one was."""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+from pathlib import Path
+
+import torch
+
+_CKPT = re.compile(r"model_(\d+)\.pt$")
+
+
+def save_checkpoint(state: dict, path: str | Path) -> Path:
+    """``torch.save`` to a temporary file in the same folder, fsync, then rename over ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            torch.save(state, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load_checkpoint(path: str | Path, map_location: str | torch.device | None = None) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {path} does not exist")
+    try:
+        return torch.load(path, map_location=map_location, weights_only=False)
+    except Exception as e:  # a foreign or corrupt file: say which
+        raise ValueError(f"checkpoint {path} could not be read: {e}") from e
+
+
+def latest_checkpoint(run_dir: str | Path) -> Path | None:
+    """The ``model_<iteration>.pt`` with the highest iteration in ``run_dir``, or None."""
+    run_dir = Path(run_dir)
+    found = [(int(m.group(1)), p) for p in run_dir.glob("model_*.pt") if (m := _CKPT.search(p.name))]
+    return max(found)[1] if found else None

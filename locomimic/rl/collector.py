@@ -1,0 +1,89 @@
+"""The rollout interface: step any locomimic env with any actor, batched over all worlds.
+
+Every runner consumes the same :class:`Transition` stream: PPO's storage, the off-policy replay
+buffer and TD-MPC2's sequence buffer. ``next_obs`` is the true last observation of an episode
+that ended at this step (the env computes it before auto-reset), so time-outs can bootstrap.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict
+
+Actor = Callable[[TensorDict], torch.Tensor]
+
+
+@dataclass
+class Transition:
+    obs: TensorDict  # groups of [num_envs, dim]
+    action: torch.Tensor  # [num_envs, num_actions]
+    reward: torch.Tensor  # [num_envs]
+    next_obs: TensorDict  # true next observation (pre-reset where the episode ended)
+    terminated: torch.Tensor  # [num_envs] bool: a terminal state, no bootstrap
+    truncated: torch.Tensor  # [num_envs] bool: time limit, bootstrap from next_obs
+
+
+class EpisodeStats:
+    """Running return and length per env; finished episodes accumulate on the device, read once per log."""
+
+    def __init__(self, num_envs: int, device: torch.device | str):
+        self.ret = torch.zeros(num_envs, device=device)
+        self.length = torch.zeros(num_envs, device=device)
+        self._sum_ret = torch.zeros((), device=device)
+        self._sum_len = torch.zeros((), device=device)
+        self._count = torch.zeros((), device=device)
+
+    def update(self, reward: torch.Tensor, done: torch.Tensor) -> None:
+        self.ret += reward
+        self.length += 1
+        d = done.float()
+        self._sum_ret += (self.ret * d).sum()
+        self._sum_len += (self.length * d).sum()
+        self._count += d.sum()
+        self.ret *= 1 - d
+        self.length *= 1 - d
+
+    def pop(self) -> dict[str, float]:
+        """Means over episodes finished since the last call (one host sync); empty if none finished."""
+        count = float(self._count)
+        out = {}
+        if count > 0:
+            out = {"episode/return": float(self._sum_ret) / count, "episode/length": float(self._sum_len) / count}
+        out["episode/count"] = count
+        self._sum_ret.zero_(), self._sum_len.zero_(), self._count.zero_()
+        return out
+
+
+class Collector:
+    """Steps ``env`` with ``actor`` and yields batched transitions; tracks episode statistics.
+
+    ``env`` is a :class:`locomimic.envs.ManagerBasedRlEnv` (or anything with its ``reset`` / ``step``
+    contract); the collector switches on the env's final-observation recording.
+    """
+
+    def __init__(self, env, actor: Actor | None = None):
+        self.env = env
+        self.actor = actor
+        env.record_final_obs = True
+        self.obs, _ = env.reset()
+        self.stats = EpisodeStats(env.num_envs, env.device)
+        self.extras: dict = {}
+
+    def step(self, action: torch.Tensor | None = None) -> Transition:
+        if action is None:
+            if self.actor is None:
+                raise ValueError("Collector.step needs an action or an actor")
+            action = self.actor(self.obs)
+        obs = self.obs
+        next_obs, reward, terminated, truncated, extras = self.env.step(action)
+        self.stats.update(reward, terminated | truncated)
+        self.extras = extras
+        self.obs = next_obs
+        return Transition(obs, action, reward, extras["final_obs"], terminated, truncated)
+
+    def rollout(self, num_steps: int) -> Iterator[Transition]:
+        for _ in range(num_steps):
+            yield self.step()

@@ -1,0 +1,84 @@
+"""One logger for every runner: TensorBoard by default, wandb as an option, a progress line per iteration."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Literal
+
+
+class MetricLogger:
+    """Writes scalars to TensorBoard or wandb and ``metrics.jsonl`` in the run folder.
+
+    wandb honours ``WANDB_MODE=offline`` / ``mode="offline"``: runs log to disk without network.
+    """
+
+    def __init__(
+        self,
+        log_dir: str | Path | None,
+        backend: Literal["tensorboard", "wandb", "none"] = "tensorboard",
+        config: dict | None = None,
+        project: str = "locomimic",
+        run_name: str | None = None,
+        wandb_mode: str | None = None,
+    ):
+        self.log_dir = Path(log_dir) if log_dir is not None else None
+        self.backend = backend if log_dir is not None else "none"
+        self._tb = None
+        self._wandb = None
+        self._jsonl = None
+        self._t0 = time.time()
+        if self.log_dir is None:
+            return
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self._jsonl = open(self.log_dir / "metrics.jsonl", "a")
+        if self.backend == "tensorboard":
+            from torch.utils.tensorboard import SummaryWriter
+
+            self._tb = SummaryWriter(log_dir=str(self.log_dir))
+        elif self.backend == "wandb":
+            import wandb
+
+            self._wandb = wandb.init(
+                project=project,
+                name=run_name or self.log_dir.name,
+                dir=str(self.log_dir),
+                config=config,
+                mode=wandb_mode,
+                resume="allow",
+            )
+
+    def log(self, metrics: dict[str, float], step: int) -> None:
+        if self._jsonl is not None:
+            self._jsonl.write(json.dumps({"iteration": step, **metrics}) + "\n")
+            self._jsonl.flush()
+        if self._tb is not None:
+            for k, v in metrics.items():
+                self._tb.add_scalar(k, v, step)
+        if self._wandb is not None:
+            self._wandb.log(metrics, step=step)
+
+    def progress(self, it: int, total: int, metrics: dict[str, float]) -> str:
+        """A readable one-line summary; printed and returned."""
+        parts = [f"it {it + 1:>5}/{total}"]
+        for key, fmt in (
+            ("perf/steps_per_s", "{:,.0f} steps/s"),
+            ("episode/return", "return {:8.3f}"),
+            ("episode/length", "ep len {:6.1f}"),
+        ):
+            if key in metrics:
+                parts.append(fmt.format(metrics[key]))
+        parts.append(f"{time.time() - self._t0:6.0f}s")
+        line = " | ".join(parts)
+        print(line, flush=True)
+        return line
+
+    def close(self) -> None:
+        if self._jsonl is not None:
+            self._jsonl.close()
+            self._jsonl = None
+        if self._tb is not None:
+            self._tb.close()
+        if self._wandb is not None:
+            self._wandb.finish()
