@@ -88,7 +88,7 @@ def joint_names_of(spec: mujoco.MjSpec) -> list[str]:
     return [
         j.name
         for j in spec.joints
-        if j.type in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+        if int(j.type) in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
     ]
 
 

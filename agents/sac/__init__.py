@@ -1,0 +1,31 @@
+"""SAC and MeanSAC for batched GPU envs (LocoMimic report section 2.2, 4.1 and Appendix D).
+
+``make_runner`` is what the CLI calls for ``agent=sac`` and ``agent=meansac``; MeanSAC is the same
+runner with ``layer_norm=True`` and ``mean_q=True`` (see :func:`mean_sac_cfg`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import torch
+
+from locomimic.agents.sac.config import SacCfg, mean_sac_cfg
+from locomimic.agents.sac.runner import SacRunner
+
+
+def make_runner(
+    env,
+    cfg: dict | SacCfg,
+    log_dir: str | Path | None,
+    device: str | torch.device,
+    logger_backend: Literal["tensorboard", "wandb", "none"] = "tensorboard",
+) -> SacRunner:
+    """A :class:`SacRunner` for ``env``; a dict ``cfg`` is validated by :meth:`SacCfg.from_dict`."""
+    if not isinstance(cfg, SacCfg):
+        cfg = SacCfg.from_dict(dict(cfg))
+    return SacRunner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend)
+
+
+__all__ = ["SacCfg", "SacRunner", "make_runner", "mean_sac_cfg"]

@@ -1,0 +1,161 @@
+"""SAC / MeanSAC training loop: collect one batched env step, store it, take a few gradient steps, log.
+
+One iteration is ``num_steps_per_iteration`` batched steps of all envs followed by
+``num_updates_per_iteration`` critic updates (and every ``policy_frequency``-th an actor update).
+"""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Literal
+
+import torch
+from tensordict import TensorDict
+
+from locomimic.agents.sac.algorithm import Sac
+from locomimic.agents.sac.buffer import ReplayBuffer
+from locomimic.agents.sac.config import SacCfg
+from locomimic.agents.sac.export import DeterministicPolicy, export_policy_onnx
+from locomimic.rl import Collector, MetricLogger, load_checkpoint, save_checkpoint
+
+
+class SacRunner:
+    """Trains :class:`~locomimic.agents.sac.algorithm.Sac` on a batched env (the ``Runner`` protocol).
+
+    Checkpoints (``model_<iteration>.pt`` in ``log_dir``) hold the networks, target critics,
+    optimizers, log(alpha), observation normalisers, the update counter and the iteration, but
+    **not the replay buffer** (at the report's scale it is gigabytes). After :meth:`load`, training
+    continues from the saved iteration with the current policy collecting into an empty buffer;
+    gradient steps resume once it again holds ``learning_starts`` iterations of data.
+    """
+
+    def __init__(
+        self,
+        env,
+        cfg: SacCfg,
+        log_dir: str | Path | None = None,
+        device: str | torch.device = "cpu",
+        logger_backend: Literal["tensorboard", "wandb", "none"] = "tensorboard",
+    ):
+        self.env = env
+        self.cfg = cfg
+        self.device = torch.device(device)
+        self.log_dir = Path(log_dir) if log_dir is not None else None
+        dims = env.observation_dims
+        if cfg.actor_obs_group not in dims:
+            raise ValueError(f"SacCfg.actor_obs_group={cfg.actor_obs_group!r} is not an env observation group {sorted(dims)}")
+        critic_group = cfg.critic_obs_group if cfg.critic_obs_group in dims else cfg.actor_obs_group
+
+        torch.manual_seed(cfg.seed)
+        self.alg = Sac(cfg, dims, env.num_actions, critic_group).to(self.device)
+        self.buffer = ReplayBuffer(
+            cfg.buffer_capacity_per_env,
+            env.num_envs,
+            {g: dims[g] for g in (cfg.actor_obs_group, critic_group)},
+            env.num_actions,
+            self.device,
+        )
+        # Updates start once the buffer holds this many steps per env (it cannot hold more than capacity).
+        self._warmup_steps = max(1, min(cfg.learning_starts * cfg.num_steps_per_iteration, cfg.buffer_capacity_per_env))
+        self.generator = torch.Generator(device=self.device).manual_seed(cfg.seed)
+        self.collector = Collector(env)
+        self.logger = MetricLogger(self.log_dir, backend=logger_backend, config=cfg.to_dict())
+        self.current_iteration = 0
+        print(
+            f"[SacRunner] actor reads {cfg.actor_obs_group!r}, critics read {critic_group!r}; replay buffer "
+            f"{cfg.buffer_capacity_per_env} x {env.num_envs} transitions = "
+            f"{self.buffer.memory_bytes() / 2**20:.1f} MiB on {self.device}",
+            flush=True,
+        )
+
+    # --- training ---
+    def _random_action(self) -> torch.Tensor:
+        shape = (self.env.num_envs, self.env.num_actions)
+        return 2 * torch.rand(shape, generator=self.generator, device=self.device) - 1
+
+    def _collect(self, iteration: int) -> None:
+        for _ in range(self.cfg.num_steps_per_iteration):
+            if iteration < self.cfg.learning_starts:
+                action = self._random_action()
+            else:
+                action = self.alg.act(self.collector.obs, deterministic=False, generator=self.generator)
+            transition = self.collector.step(action)
+            self.alg.observe(transition.obs)
+            self.buffer.add(transition)
+
+    def _update(self) -> dict[str, torch.Tensor]:
+        if self.buffer.steps_per_env < self._warmup_steps:
+            return {}
+        per_key: dict[str, list[torch.Tensor]] = defaultdict(list)
+        for _ in range(self.cfg.num_updates_per_iteration):
+            batch = self.buffer.sample(self.cfg.batch_size, self.generator)
+            for key, value in self.alg.update(batch, self.generator).items():
+                per_key[key].append(value)
+        return {key: torch.stack(values).mean() for key, values in per_key.items()}
+
+    def learn(self, num_iterations: int) -> None:
+        cfg = self.cfg
+        total = self.current_iteration + num_iterations
+        env_steps = self.env.num_envs * cfg.num_steps_per_iteration
+        for it in range(self.current_iteration, total):
+            start = time.perf_counter()
+            self._collect(it)
+            metrics = self._update()
+            num_updates = cfg.num_updates_per_iteration if metrics else 0
+            env_log = {f"env/{k}": v for k, v in self.collector.extras.get("log", {}).items()}
+            values = _to_floats(metrics | env_log, self.device)  # the one device sync of the iteration
+            values |= self.collector.stats.pop()
+            elapsed = time.perf_counter() - start
+            values["perf/steps_per_s"] = env_steps / elapsed
+            values["perf/updates_per_s"] = num_updates / elapsed
+            values["perf/buffer_steps_per_env"] = float(self.buffer.steps_per_env)
+            self.current_iteration = it + 1
+            self.logger.log(values, self.current_iteration)
+            if self.current_iteration % cfg.log_interval == 0 or self.current_iteration == total:
+                self.logger.progress(it, total, values)
+            if self.log_dir is not None and self.current_iteration % cfg.save_interval == 0:
+                self.save(self.log_dir / f"model_{self.current_iteration}.pt")
+        if self.log_dir is not None and num_iterations > 0 and self.current_iteration % cfg.save_interval != 0:
+            self.save(self.log_dir / f"model_{self.current_iteration}.pt")
+
+    # --- checkpoints ---
+    def save(self, path: str | Path) -> None:
+        state = {
+            "iteration": self.current_iteration,
+            "cfg": self.cfg.to_dict(),
+            "algorithm": self.alg.training_state(),
+            "generator": self.generator.get_state(),
+        }
+        save_checkpoint(state, path)
+
+    def load(self, path: str | Path) -> None:
+        state = load_checkpoint(path, map_location=self.device)
+        try:
+            self.alg.load_training_state(state["algorithm"])
+        except (KeyError, RuntimeError) as e:
+            raise ValueError(f"checkpoint {path} does not match this SAC config / env: {e}") from e
+        self.generator.set_state(state["generator"].cpu())  # generator states are CPU byte tensors
+        self.current_iteration = int(state["iteration"])
+
+    # --- deployment ---
+    def act(self, obs: TensorDict, deterministic: bool = True) -> torch.Tensor:
+        return self.alg.act(obs, deterministic=deterministic, generator=self.generator)
+
+    def export_onnx(self, path: str | Path) -> float:
+        """Write the deterministic actor with its normaliser to ONNX; returns the onnxruntime max error."""
+        policy = DeterministicPolicy(self.alg.actor_normalizer, self.alg.actor)
+        return export_policy_onnx(policy, self.env.observation_dims[self.cfg.actor_obs_group], path)
+
+    def close(self) -> None:
+        """Flush and close the metric logger."""
+        self.logger.close()
+
+
+def _to_floats(metrics: dict[str, torch.Tensor | float], device: torch.device) -> dict[str, float]:
+    """Scalar tensors to floats with a single device-to-host copy."""
+    if not metrics:
+        return {}
+    stacked = torch.stack([torch.as_tensor(v, dtype=torch.float32, device=device).reshape(()) for v in metrics.values()])
+    return dict(zip(metrics.keys(), stacked.tolist()))

@@ -1,0 +1,30 @@
+"""Single-task TD-MPC2 (report section 2.3, Appendix E): a latent world model planned with MPPI.
+
+Modules: :mod:`.math` (symlog, two-hot, SimNorm), :mod:`.config` (:class:`TdMpc2Cfg`),
+:mod:`.world_model`, :mod:`.buffer` (sequence replay), :mod:`.planner` (batched MPPI),
+:mod:`.agent` (the update) and :mod:`.runner` (:class:`TdMpc2Runner`, the training loop).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import torch
+
+from locomimic.agents.tdmpc2.config import TdMpc2Cfg
+from locomimic.agents.tdmpc2.runner import TdMpc2Runner
+
+
+def make_runner(
+    env,
+    cfg: dict | TdMpc2Cfg,
+    log_dir: str | Path | None = None,
+    device: str | torch.device = "cpu",
+    logger_backend: Literal["tensorboard", "wandb", "none"] = "tensorboard",
+) -> TdMpc2Runner:
+    """A :class:`TdMpc2Runner` from a config object or a plain (YAML) dict (unknown keys fail)."""
+    return TdMpc2Runner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend)
+
+
+__all__ = ["TdMpc2Cfg", "TdMpc2Runner", "make_runner"]

@@ -1,0 +1,224 @@
+"""TD-MPC2 training loop: plan, step every env once, store, then ``updates_per_collect`` updates.
+
+One iteration is one batched env step of all envs (Algorithm 3 of the report). The first
+``seed_iterations`` iterations of a fresh run act uniformly at random. Updates start once the
+buffer holds ``max(seed_iterations, horizon)`` steps per env, in a fresh and in a resumed run alike.
+
+Checkpoints (``model_<iteration>.pt``) hold the world model (target Q and obs normaliser
+included), both optimizers, the Q scale and the iteration. The replay buffer is *not* saved:
+a resumed run refills it (planning with the restored model) before updating again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Literal
+
+import torch
+from tensordict import TensorDict
+from torch import nn
+
+from locomimic.agents.tdmpc2.agent import TdMpc2Agent
+from locomimic.agents.tdmpc2.buffer import SequenceBuffer
+from locomimic.agents.tdmpc2.config import TdMpc2Cfg
+from locomimic.agents.tdmpc2.planner import MppiPlanner
+from locomimic.agents.tdmpc2.world_model import WorldModel
+from locomimic.rl import Collector, MetricLogger, load_checkpoint, save_checkpoint
+
+
+class _PriorPolicy(nn.Module):
+    """Raw state -> ``tanh`` of the policy prior's mean: the deployable actor (normaliser inside)."""
+
+    def __init__(self, model: WorldModel):
+        super().__init__()
+        self.model = model
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.model.pi_mean(self.model.encode(obs))
+
+
+class TdMpc2Runner:
+    """Satisfies :class:`locomimic.rl.Runner` for single-task TD-MPC2 (report section 2.3, Appendix E)."""
+
+    def __init__(
+        self,
+        env,
+        cfg: TdMpc2Cfg | dict,
+        log_dir: str | Path | None = None,
+        device: str | torch.device = "cpu",
+        logger_backend: Literal["tensorboard", "wandb", "none"] = "tensorboard",
+    ):
+        self.cfg = cfg if isinstance(cfg, TdMpc2Cfg) else TdMpc2Cfg.from_dict(cfg)
+        cfg = self.cfg
+        if cfg.obs_group not in env.observation_dims:
+            raise KeyError(
+                f"TdMpc2Cfg.obs_group: the env has no observation group {cfg.obs_group!r}; "
+                f"it has {sorted(env.observation_dims)}"
+            )
+        self.env = env
+        self.device = torch.device(device)
+        self.log_dir = Path(log_dir) if log_dir is not None else None
+        self.logger_backend = logger_backend
+        self.num_envs, self.num_actions = env.num_envs, env.num_actions
+        torch.manual_seed(cfg.seed)
+        obs_dim = env.observation_dims[cfg.obs_group]
+        self.model = WorldModel(cfg, obs_dim, self.num_actions).to(self.device)
+        self.agent = TdMpc2Agent(self.model, cfg)
+        self.planner = MppiPlanner(cfg, self.num_envs, self.num_actions, self.device)
+        self.buffer = SequenceBuffer(
+            cfg.buffer_size // self.num_envs, self.num_envs, obs_dim, self.num_actions, cfg.horizon, self.device
+        )
+        self.current_iteration = 0
+        self._collector: Collector | None = None  # created on the first ``learn`` (it resets the env)
+        self._logger: MetricLogger | None = None
+        self._act_planner: MppiPlanner | None = None  # warm starts of ``act``, apart from training's
+        self._buffer_ready = False
+        explore = torch.zeros(self.num_envs, 1, device=self.device)
+        explore[: min(cfg.explore_envs, self.num_envs)] = cfg.explore_noise
+        self._explore_scale = explore  # [num_envs, 1]: half-width of the uniform action noise per env
+
+    # --- acting ---
+    @contextlib.contextmanager
+    def _eval_mode(self) -> Iterator[None]:
+        was_training = self.model.training
+        self.model.eval()
+        try:
+            with torch.no_grad():
+                yield
+        finally:
+            self.model.train(was_training)
+
+    def _policy(self, state: torch.Tensor, planner: MppiPlanner, deterministic: bool) -> torch.Tensor:
+        with self._eval_mode():
+            z = self.model.encode(state)
+            if self.cfg.plan:
+                return planner.plan(self.model, z, deterministic=deterministic)
+            mean, sample, _ = self.model.pi(z)
+            return mean if deterministic else sample
+
+    def act(self, obs: TensorDict, deterministic: bool = True) -> torch.Tensor:
+        """Actions ``[batch, A]``: MPPI (or the prior's mean / a sample when ``plan`` is False).
+
+        ``act`` keeps its own warm starts, one per row of the batch; it cannot see env resets,
+        so a new episode starts from the shifted old plan (MPPI re-optimises it within a step).
+        """
+        state = obs[self.cfg.obs_group].to(self.device)
+        if self._act_planner is None or self._act_planner.num_envs != state.shape[0]:
+            self._act_planner = MppiPlanner(self.cfg, state.shape[0], self.num_actions, self.device)
+        return self._policy(state, self._act_planner, deterministic)
+
+    def _collect_action(self, state: torch.Tensor) -> torch.Tensor:
+        if self.current_iteration < self.cfg.seed_iterations:
+            return torch.rand(self.num_envs, self.num_actions, device=self.device) * 2 - 1
+        action = self._policy(state, self.planner, deterministic=False)
+        noise = (torch.rand_like(action) * 2 - 1) * self._explore_scale
+        return (action + noise).clamp(-1, 1)
+
+    # --- training ---
+    def _can_update(self) -> bool:
+        if not self._buffer_ready:
+            enough = self.buffer.steps_per_env >= max(self.cfg.seed_iterations, self.cfg.horizon)
+            self._buffer_ready = enough and self.buffer.num_valid_starts() > 0
+        return self._buffer_ready and self.cfg.updates_per_collect > 0
+
+    def learn(self, num_iterations: int) -> None:
+        cfg = self.cfg
+        if self._collector is None:
+            self._collector = Collector(self.env)
+        if self._logger is None:
+            self._logger = MetricLogger(self.log_dir, backend=self.logger_backend, config=cfg.to_dict())
+        collector, group = self._collector, cfg.obs_group
+        end = self.current_iteration + num_iterations
+        sums: dict[str, torch.Tensor] = {}
+        num_updates, window_start, window_iters = 0, time.perf_counter(), 0
+        while self.current_iteration < end:
+            it = self.current_iteration
+            timed = (it + 1) % cfg.log_interval == 0 or it == end - 1  # sync-timed sample iterations
+            state = collector.obs[group].to(self.device)
+            if cfg.normalize_obs:
+                self.model.obs_normalizer.update(state)
+
+            t0 = self._clock(timed)
+            action = self._collect_action(state)
+            plan_ms = (self._clock(timed) - t0) * 1e3
+            tr = collector.step(action.to(self.env.device))
+            done = (tr.terminated | tr.truncated).to(self.device)
+            self.buffer.add(
+                state, action, tr.reward.to(self.device), tr.next_obs[group].to(self.device),
+                tr.terminated.to(self.device), done,
+            )
+            self.planner.reset(done)
+
+            t0 = self._clock(timed)
+            updates_now = cfg.updates_per_collect if self._can_update() else 0
+            for _ in range(updates_now):
+                for k, v in self.agent.update(self.buffer.sample(cfg.batch_size)).items():
+                    sums[k] = sums[k] + v if k in sums else v
+            update_s = self._clock(timed) - t0
+            num_updates += updates_now
+            window_iters += 1
+            self.current_iteration = it + 1
+
+            if timed:
+                elapsed = time.perf_counter() - window_start
+                metrics = {k: float(v) / num_updates for k, v in sums.items()}
+                metrics.update(collector.stats.pop())
+                metrics["perf/steps_per_s"] = window_iters * self.num_envs / elapsed
+                metrics["perf/updates_per_s"] = updates_now / update_s if updates_now else 0.0
+                metrics["buffer/transitions"] = float(len(self.buffer))
+                if self.current_iteration > cfg.seed_iterations:  # planning (not random) latency
+                    metrics["perf/plan_ms"] = plan_ms
+                self._logger.log(metrics, it)
+                self._logger.progress(it, end, metrics)
+                sums, num_updates, window_start, window_iters = {}, 0, time.perf_counter(), 0
+            if self.log_dir is not None and (self.current_iteration % cfg.save_interval == 0 or self.current_iteration == end):
+                self.save(self.log_dir / f"model_{self.current_iteration}.pt")
+
+    def _clock(self, sync: bool) -> float:
+        if sync and self.device.type == "cuda":
+            torch.cuda.synchronize(self.device)
+        return time.perf_counter()
+
+    # --- persistence ---
+    def save(self, path: str | Path) -> None:
+        save_checkpoint(
+            {
+                "model": self.model.state_dict(),
+                "agent": self.agent.state_dict(),
+                "iteration": self.current_iteration,
+                "cfg": self.cfg.to_dict(),
+            },
+            path,
+        )
+
+    def load(self, path: str | Path) -> None:
+        state = load_checkpoint(path, map_location=self.device)
+        try:
+            self.model.load_state_dict(state["model"])
+        except RuntimeError as e:
+            raise ValueError(f"checkpoint {path} does not fit this TdMpc2Cfg / env (network shapes differ): {e}") from e
+        self.agent.load_state_dict(state["agent"])
+        self.current_iteration = int(state["iteration"])
+        self.planner.reset()
+        self._act_planner = None
+        self._buffer_ready = False
+
+    def export_onnx(self, path: str | Path) -> None:
+        """The policy prior's mean action (normaliser and encoder inside): input ``obs``, output ``actions``."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        policy = _PriorPolicy(copy.deepcopy(self.model).cpu()).eval()
+        with torch.no_grad():
+            torch.onnx.export(
+                policy,
+                (torch.zeros(1, self.model.obs_dim),),
+                str(path),
+                input_names=["obs"],
+                output_names=["actions"],
+                dynamic_axes={"obs": {0: "batch"}, "actions": {0: "batch"}},
+                dynamo=False,
+            )

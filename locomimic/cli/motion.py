@@ -1,0 +1,121 @@
+"""``locomimic-motion``: convert, fetch, synthesize, render and inspect motion clips.
+
+    locomimic-motion convert clip.csv -o clip.npz --input-fps 30 --output-fps 50
+    locomimic-motion fetch lafan1 dance1_subject2 [--cache DIR] [--url URL]
+    locomimic-motion synth walk -o walk.npz --duration 10
+    locomimic-motion render clip.npz -o clip.mp4
+    locomimic-motion info clip.npz
+
+A bad input (missing or malformed file, failed download) prints one line and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from locomimic.motions.fetch import MotionFetchError
+
+PROG = "locomimic-motion"
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, found {text}")
+    return value
+
+
+def _convert(args: argparse.Namespace) -> None:
+    from locomimic.motions.convert import convert_csv
+
+    out = args.output or Path(args.input).with_suffix(".npz")
+    clip = convert_csv(args.input, out, input_fps=args.input_fps, output_fps=args.output_fps, progress=True)
+    print(f"wrote {out}: {clip.num_frames} frames at {clip.fps:g} fps ({clip.duration:.2f} s)")
+
+
+def _fetch(args: argparse.Namespace) -> None:
+    from locomimic.motions.fetch import fetch_lafan1
+
+    print(fetch_lafan1(args.name, cache_dir=args.cache, base_url=args.url, output_fps=args.output_fps))
+
+
+def _synth(args: argparse.Namespace) -> None:
+    from locomimic.motions.formats import save_npz
+    from locomimic.motions.synth import synthesize_walk_clip
+
+    clip = synthesize_walk_clip(duration_s=args.duration)
+    save_npz(clip, args.output)
+    print(f"wrote {args.output}: {clip.num_frames} frames at {clip.fps:g} fps ({clip.duration:.2f} s)")
+
+
+def _render(args: argparse.Namespace) -> None:
+    from locomimic.motions.render import render_clip
+
+    out = args.output or Path(args.clip).with_suffix(".mp4")
+    render_clip(args.clip, out)
+    print(f"wrote {out}")
+
+
+def _info(args: argparse.Namespace) -> None:
+    from locomimic.motions.formats import load_npz
+
+    clip = load_npz(args.clip)
+    print(f"file:     {args.clip}")
+    print(f"fps:      {clip.fps:g}")
+    print(f"frames:   {clip.num_frames}")
+    print(f"duration: {clip.duration:.3f} s")
+    print(f"joints ({clip.joint_pos.shape[1]}): {', '.join(clip.joint_names) or '(no names stored)'}")
+    print(f"bodies ({clip.body_pos_w.shape[1]}): {', '.join(clip.body_names) or '(no names stored)'}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROG, description="Convert, fetch, synthesize, render and inspect motion clips.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("convert", help="retargeted G1 CSV -> motion NPZ")
+    p.add_argument("input", help="CSV: root xyz, root quat xyzw, 29 G1 joint angles per row")
+    p.add_argument("-o", "--output", type=Path, help="NPZ to write (default: the input with .npz)")
+    p.add_argument("--input-fps", type=_positive, default=30.0)
+    p.add_argument("--output-fps", type=_positive, default=50.0)
+    p.set_defaults(run=_convert)
+
+    p = sub.add_parser("fetch", help="download a public clip into the cache and convert it")
+    p.add_argument("dataset", choices=["lafan1"])
+    p.add_argument("name", help="clip name, e.g. dance1_subject2")
+    p.add_argument("--cache", type=Path, help="cache folder (default: $LOCOMIMIC_CACHE/lafan1 or ~/.cache/locomimic/lafan1)")
+    p.add_argument("--url", help="base URL (default: $LOCOMIMIC_LAFAN1_URL or the Hugging Face dataset)")
+    p.add_argument("--output-fps", type=_positive, default=50.0)
+    p.set_defaults(run=_fetch)
+
+    p = sub.add_parser("synth", help="synthesize a clip")
+    p.add_argument("kind", choices=["walk"])
+    p.add_argument("-o", "--output", type=Path, default=Path("walk.npz"))
+    p.add_argument("--duration", type=_positive, default=10.0, help="seconds")
+    p.set_defaults(run=_synth)
+
+    p = sub.add_parser("render", help="render a clip to a video")
+    p.add_argument("clip", help="motion NPZ")
+    p.add_argument("-o", "--output", type=Path, help="video to write (default: the clip with .mp4)")
+    p.set_defaults(run=_render)
+
+    p = sub.add_parser("info", help="print a clip's fps, length and names")
+    p.add_argument("clip", help="motion NPZ")
+    p.set_defaults(run=_info)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        args.run(args)
+    except (ValueError, OSError, MotionFetchError) as e:
+        # a user error (MotionFormatError is a ValueError): one line, no traceback
+        print(f"{PROG} {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

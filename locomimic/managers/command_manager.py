@@ -1,0 +1,83 @@
+"""Commands: goals the policy is asked to follow (a motion reference, a velocity), resampled over time."""
+
+from __future__ import annotations
+
+import torch
+
+from locomimic.managers.manager_base import active
+from locomimic.managers.manager_term_config import CommandTermCfg
+
+
+class CommandTerm:
+    """Base class of command terms. Subclasses implement ``command``, ``_resample`` and ``_update``."""
+
+    def __init__(self, cfg: CommandTermCfg, env):
+        self.cfg = cfg
+        self.env = env
+        self.num_envs = env.num_envs
+        self.device = env.device
+        self.time_left = torch.zeros(env.num_envs, device=env.device)
+        self.metrics: dict[str, torch.Tensor] = {}
+
+    @property
+    def command(self) -> torch.Tensor:
+        raise NotImplementedError
+
+    def _resample(self, env_mask: torch.Tensor) -> None:
+        raise NotImplementedError
+
+    def _update(self, dt: float) -> None:
+        """Advance the command (e.g. the motion clock); called every env step."""
+
+    def _update_metrics(self) -> None:
+        """Refresh ``self.metrics`` (per-env tensors averaged into the episode log)."""
+
+    def reset(self, env_mask: torch.Tensor) -> dict[str, torch.Tensor]:
+        self._sample_time_left(env_mask)
+        self._resample(env_mask)
+        return {}
+
+    def _sample_time_left(self, env_mask: torch.Tensor) -> None:
+        lo, hi = self.cfg.resampling_time_range
+        t = torch.rand(self.num_envs, device=self.device) * (hi - lo) + lo
+        self.time_left.copy_(torch.where(env_mask, t, self.time_left))
+
+    def compute(self, dt: float) -> None:
+        self._update_metrics()
+        self.time_left -= dt
+        due = self.time_left <= 0.0
+        self._sample_time_left(due)
+        self._resample(due)
+        self._update(dt)
+
+
+class CommandManager:
+    def __init__(self, cfg: dict[str, CommandTermCfg | None], env):
+        self._terms = {name: c.class_type(c, env) for name, c in active(cfg).items()}
+        self.env = env
+
+    @property
+    def term_names(self) -> list[str]:
+        return list(self._terms)
+
+    def get_term(self, name: str) -> CommandTerm:
+        if name not in self._terms:
+            raise KeyError(f"no command {name!r} (commands: {list(self._terms)})")
+        return self._terms[name]
+
+    def get_command(self, name: str) -> torch.Tensor:
+        return self.get_term(name).command
+
+    def compute(self, dt: float) -> None:
+        for term in self._terms.values():
+            term.compute(dt)
+
+    def reset(self, env_mask: torch.Tensor) -> dict[str, torch.Tensor]:
+        from locomimic.managers.manager_base import masked_mean
+
+        log = {}
+        for name, term in self._terms.items():
+            for key, value in term.metrics.items():
+                log[f"Metrics/{name}/{key}"] = masked_mean(value, env_mask)
+            log.update(term.reset(env_mask))
+        return log

@@ -1,0 +1,234 @@
+"""Runtime side of an entity: index maps into the compiled model and batched state views.
+
+All quantities are ``[num_envs, ...]`` torch tensors computed from the simulator's zero-copy
+views; suffix ``_w`` is the world frame, ``_b`` the entity's root (base) frame.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import torch
+
+from locomimic.scene.entity import EntityCfg, resolve_expr, resolve_values
+from locomimic.utils import math as lm
+
+
+class Entity:
+    def __init__(self, name: str, cfg: EntityCfg, model: mujoco.MjModel):
+        self.name = name
+        self.cfg = cfg
+        prefix = f"{name}/"
+        strip = lambda s: s[len(prefix):]  # noqa: E731
+        self.body_ids = [i for i in range(model.nbody) if model.body(i).name.startswith(prefix)]
+        self.body_names = [strip(model.body(i).name) for i in self.body_ids]
+        if not self.body_ids:
+            raise ValueError(f"entity {name!r} has no bodies")
+        self.root_body_id = self.body_ids[0]
+        joints = [
+            j for j in range(model.njnt)
+            if model.joint(j).name.startswith(prefix) and int(model.jnt_bodyid[j]) in set(self.body_ids)
+        ]
+        free = [j for j in joints if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE)]
+        self.is_floating = bool(free)
+        if self.is_floating:
+            self.root_qpos_adr = int(model.jnt_qposadr[free[0]])
+            self.root_dof_adr = int(model.jnt_dofadr[free[0]])
+        hinge_slide = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+        self.joint_model_ids = [j for j in joints if int(model.jnt_type[j]) in hinge_slide]
+        self.joint_names = [strip(model.joint(j).name) for j in self.joint_model_ids]
+        self.joint_qpos_adr = [int(model.jnt_qposadr[j]) for j in self.joint_model_ids]
+        self.joint_dof_adr = [int(model.jnt_dofadr[j]) for j in self.joint_model_ids]
+        self.actuator_ids = [a for a in range(model.nu) if model.actuator(a).name.startswith(prefix)]
+        self.actuator_names = [strip(model.actuator(a).name) for a in self.actuator_ids]
+        # joint index (within this entity) driven by each actuator
+        joint_index = {jid: k for k, jid in enumerate(self.joint_model_ids)}
+        self.actuator_joint_ids = [joint_index[int(model.actuator_trnid[a, 0])] for a in self.actuator_ids]
+        self.site_ids = [i for i in range(model.nsite) if model.site(i).name.startswith(prefix)]
+        self.site_names = [strip(model.site(i).name) for i in self.site_ids]
+        self.geom_ids = [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in set(self.body_ids)]
+        self.body_mass = [float(model.body_mass[i]) for i in self.body_ids]
+
+        owner = f"entity {name!r}"
+        init = cfg.init_state
+        self.default_joint_pos_list = self._values_or_zero(init.joint_pos, owner)
+        self.default_joint_vel_list = self._values_or_zero(init.joint_vel, owner)
+        ranges = model.jnt_range[self.joint_model_ids]
+        limited = model.jnt_limited[self.joint_model_ids].astype(bool)
+        mid, half = (ranges[:, 0] + ranges[:, 1]) / 2, (ranges[:, 1] - ranges[:, 0]) / 2
+        f = cfg.soft_joint_pos_limit_factor
+        self.soft_joint_pos_limits_list = [
+            (float(m - f * h), float(m + f * h)) if lim else (float("-inf"), float("inf"))
+            for m, h, lim in zip(mid, half, limited)
+        ]
+        self.data: EntityData | None = None
+
+    def _values_or_zero(self, values: dict[str, float], owner: str) -> list[float]:
+        out = [0.0] * len(self.joint_names)
+        for expr, value in values.items():
+            for i in resolve_expr(expr, self.joint_names, "joint", owner) if self.joint_names else []:
+                out[i] = float(value)
+        return out
+
+    # ------------------------------------------------------------------ lookups
+    def find_bodies(self, exprs) -> tuple[list[int], list[str]]:
+        ids = resolve_expr(exprs, self.body_names, "body", f"entity {self.name!r}")
+        return ids, [self.body_names[i] for i in ids]
+
+    def find_joints(self, exprs) -> tuple[list[int], list[str]]:
+        ids = resolve_expr(exprs, self.joint_names, "joint", f"entity {self.name!r}")
+        return ids, [self.joint_names[i] for i in ids]
+
+    def find_sites(self, exprs) -> tuple[list[int], list[str]]:
+        ids = resolve_expr(exprs, self.site_names, "site", f"entity {self.name!r}")
+        return ids, [self.site_names[i] for i in ids]
+
+    def write_initial_qpos(self, qpos) -> None:
+        """Write the configured initial state into a host ``qpos`` vector (before the sim is built)."""
+        init = self.cfg.init_state
+        if self.is_floating:
+            a = self.root_qpos_adr
+            qpos[a : a + 3] = init.pos
+            qpos[a + 3 : a + 7] = init.rot
+        for adr, value in zip(self.joint_qpos_adr, self.default_joint_pos_list):
+            qpos[adr] = value
+
+    def bind(self, sim) -> None:
+        """Create the batched views once the simulation exists."""
+        self.data = EntityData(self, sim)
+
+
+class EntityData:
+    """Batched state of one entity, read from the simulator views (always current, never cached)."""
+
+    def __init__(self, entity: Entity, sim):
+        dev = sim.device
+        self._sim = sim
+        self._d = sim.data
+        self.entity = entity
+        self.num_envs = sim.num_envs
+        idx = lambda x: torch.tensor(x, dtype=torch.long, device=dev)  # noqa: E731
+        self.body_ids = idx(entity.body_ids)
+        self.joint_qpos_adr = idx(entity.joint_qpos_adr)
+        self.joint_dof_adr = idx(entity.joint_dof_adr)
+        self.actuator_ids = idx(entity.actuator_ids)
+        self.actuator_joint_ids = idx(entity.actuator_joint_ids)
+        self.site_ids = idx(entity.site_ids)
+        self.root_subtree = int(sim.mj_model.body_rootid[entity.root_body_id])
+        self.body_root_ids = idx(sim.mj_model.body_rootid[entity.body_ids].tolist())
+        n = self.num_envs
+        self.default_joint_pos = torch.tensor(entity.default_joint_pos_list, device=dev).repeat(n, 1)
+        self.default_joint_vel = torch.tensor(entity.default_joint_vel_list, device=dev).repeat(n, 1)
+        self.soft_joint_pos_limits = torch.tensor(entity.soft_joint_pos_limits_list, device=dev).repeat(n, 1, 1)
+        init = entity.cfg.init_state
+        self.default_root_pos = torch.tensor(init.pos, device=dev, dtype=torch.float32).repeat(n, 1)
+        self.default_root_quat = torch.tensor(init.rot, device=dev, dtype=torch.float32).repeat(n, 1)
+        self.gravity_dir_w = lm.normalize(torch.tensor(sim.mj_model.opt.gravity, device=dev, dtype=torch.float32)).repeat(n, 1)
+        if entity.is_floating:
+            a, v = entity.root_qpos_adr, entity.root_dof_adr
+            self._root_qpos = slice(a, a + 7)
+            self._root_qvel = slice(v, v + 6)
+
+    # ------------------------------------------------------------------ root
+    @property
+    def root_pos_w(self) -> torch.Tensor:  # [N, 3]
+        return self._d.xpos[:, self.entity.root_body_id]
+
+    @property
+    def root_quat_w(self) -> torch.Tensor:  # [N, 4] wxyz
+        return self._d.xquat[:, self.entity.root_body_id]
+
+    @property
+    def root_lin_vel_w(self) -> torch.Tensor:  # [N, 3]
+        if self.entity.is_floating:
+            return self._d.qvel[:, self._root_qvel][:, :3]
+        return self.body_lin_vel_w[:, 0]
+
+    @property
+    def root_ang_vel_w(self) -> torch.Tensor:  # [N, 3]
+        if self.entity.is_floating:  # MuJoCo's free joint angular velocity is in the body frame
+            return lm.quat_apply(self.root_quat_w, self._d.qvel[:, self._root_qvel][:, 3:])
+        return self.body_ang_vel_w[:, 0]
+
+    @property
+    def root_lin_vel_b(self) -> torch.Tensor:
+        return lm.quat_apply_inverse(self.root_quat_w, self.root_lin_vel_w)
+
+    @property
+    def root_ang_vel_b(self) -> torch.Tensor:
+        if self.entity.is_floating:
+            return self._d.qvel[:, self._root_qvel][:, 3:]
+        return lm.quat_apply_inverse(self.root_quat_w, self.root_ang_vel_w)
+
+    @property
+    def projected_gravity_b(self) -> torch.Tensor:
+        return lm.quat_apply_inverse(self.root_quat_w, self.gravity_dir_w)
+
+    # ------------------------------------------------------------------ bodies
+    @property
+    def body_pos_w(self) -> torch.Tensor:  # [N, B, 3]
+        return self._d.xpos[:, self.body_ids]
+
+    @property
+    def body_quat_w(self) -> torch.Tensor:  # [N, B, 4]
+        return self._d.xquat[:, self.body_ids]
+
+    @property
+    def body_ang_vel_w(self) -> torch.Tensor:  # [N, B, 3]
+        return self._d.cvel[:, self.body_ids, :3]
+
+    @property
+    def body_lin_vel_w(self) -> torch.Tensor:  # [N, B, 3]
+        # cvel's linear part is the velocity of the point at the subtree com of the body's root
+        cvel = self._d.cvel[:, self.body_ids]
+        offset = self.body_pos_w - self._d.subtree_com[:, self.body_root_ids]
+        return cvel[..., 3:] + torch.cross(cvel[..., :3], offset, dim=-1)
+
+    @property
+    def site_pos_w(self) -> torch.Tensor:  # [N, S, 3]
+        return self._d.site_xpos[:, self.site_ids]
+
+    # ------------------------------------------------------------------ joints
+    @property
+    def joint_pos(self) -> torch.Tensor:  # [N, J]
+        return self._d.qpos[:, self.joint_qpos_adr]
+
+    @property
+    def joint_vel(self) -> torch.Tensor:  # [N, J]
+        return self._d.qvel[:, self.joint_dof_adr]
+
+    @property
+    def joint_acc(self) -> torch.Tensor:
+        return self._d.qacc[:, self.joint_dof_adr]
+
+    @property
+    def actuator_force(self) -> torch.Tensor:  # [N, A]
+        return self._d.actuator_force[:, self.actuator_ids]
+
+    # ------------------------------------------------------------------ writes (masked, no host sync)
+    def write_root_state(
+        self,
+        pos_w: torch.Tensor,
+        quat_w: torch.Tensor,
+        lin_vel_w: torch.Tensor | None = None,
+        ang_vel_w: torch.Tensor | None = None,
+        env_mask: torch.Tensor | None = None,
+    ) -> None:
+        """Set the floating base pose (and velocity) of the worlds in ``env_mask`` (all when None)."""
+        if not self.entity.is_floating:
+            raise ValueError(f"entity {self.entity.name!r} has no floating base")
+        qpos, qvel = self._d.qpos, self._d.qvel
+        m = torch.ones(self.num_envs, 1, dtype=torch.bool, device=qpos.device) if env_mask is None else env_mask.unsqueeze(-1)
+        new_pose = torch.cat((pos_w, lm.normalize(quat_w)), dim=-1)
+        qpos[:, self._root_qpos] = torch.where(m, new_pose, qpos[:, self._root_qpos])
+        if lin_vel_w is not None and ang_vel_w is not None:
+            new_vel = torch.cat((lin_vel_w, lm.quat_apply_inverse(quat_w, ang_vel_w)), dim=-1)
+            qvel[:, self._root_qvel] = torch.where(m, new_vel, qvel[:, self._root_qvel])
+
+    def write_joint_state(
+        self, joint_pos: torch.Tensor, joint_vel: torch.Tensor | None = None, env_mask: torch.Tensor | None = None
+    ) -> None:
+        qpos, qvel = self._d.qpos, self._d.qvel
+        m = torch.ones(self.num_envs, 1, dtype=torch.bool, device=qpos.device) if env_mask is None else env_mask.unsqueeze(-1)
+        qpos[:, self.joint_qpos_adr] = torch.where(m, joint_pos, qpos[:, self.joint_qpos_adr])
+        if joint_vel is not None:
+            qvel[:, self.joint_dof_adr] = torch.where(m, joint_vel, qvel[:, self.joint_dof_adr])

@@ -1,0 +1,88 @@
+"""Compose a terrain and named entities into one MjSpec, compile it, and index the result.
+
+Each entity is attached under the prefix ``"<name>/"``; :class:`Entity` strips it again, so task
+code names bodies and joints as the robot's MJCF does.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import mujoco
+
+from locomimic.scene.entity import EntityCfg, add_pd_actuators, resolve_expr
+
+
+@dataclass(kw_only=True)
+class TerrainCfg:
+    type: Literal["plane"] = "plane"
+    friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
+    size: tuple[float, float, float] = (0.0, 0.0, 0.05)
+    """Plane half-sizes; 0 means infinite."""
+
+
+@dataclass(kw_only=True)
+class SceneCfg:
+    num_envs: int = 1
+    entities: dict[str, EntityCfg] = field(default_factory=dict)
+    terrain: TerrainCfg | None = field(default_factory=TerrainCfg)
+
+
+@dataclass
+class SceneEntityCfg:
+    """Names an entity and, optionally, a subset of its bodies/joints by regex; resolved once at start-up."""
+
+    name: str = "robot"
+    body_names: tuple[str, ...] | None = None
+    joint_names: tuple[str, ...] | None = None
+    body_ids: list[int] | slice = field(default_factory=lambda: slice(None))
+    joint_ids: list[int] | slice = field(default_factory=lambda: slice(None))
+
+    def resolve(self, scene: Scene) -> SceneEntityCfg:
+        entity = scene[self.name]
+        if self.body_names is not None:
+            self.body_ids = resolve_expr(self.body_names, entity.body_names, "body", f"entity {self.name!r}")
+        if self.joint_names is not None:
+            self.joint_ids = resolve_expr(self.joint_names, entity.joint_names, "joint", f"entity {self.name!r}")
+        return self
+
+
+class Scene:
+    def __init__(self, cfg: SceneCfg):
+        from locomimic.scene.entity_data import Entity
+
+        self.cfg = cfg
+        self.spec = mujoco.MjSpec()
+        self.spec.worldbody.add_light(pos=(0, 0, 3), dir=(0, 0, -1), type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+        if cfg.terrain is not None:
+            self.spec.worldbody.add_geom(
+                name="terrain",
+                type=mujoco.mjtGeom.mjGEOM_PLANE,
+                size=cfg.terrain.size,
+                friction=cfg.terrain.friction,
+                rgba=(0.35, 0.4, 0.45, 1.0),
+            )
+        for name, ecfg in cfg.entities.items():
+            child = ecfg.spec_fn()
+            add_pd_actuators(child, ecfg.actuators, owner=f"entity {name!r}")
+            frame = self.spec.worldbody.add_frame()
+            self.spec.attach(child, prefix=f"{name}/", frame=frame)
+        self.mj_model = self.spec.compile()
+        self.mj_data = mujoco.MjData(self.mj_model)
+        self.entities = {name: Entity(name, ecfg, self.mj_model) for name, ecfg in cfg.entities.items()}
+        for entity in self.entities.values():
+            entity.write_initial_qpos(self.mj_data.qpos)
+        mujoco.mj_forward(self.mj_model, self.mj_data)
+
+    def __getitem__(self, name: str):
+        if name not in self.entities:
+            raise KeyError(f"scene has no entity {name!r} (entities: {list(self.entities)})")
+        return self.entities[name]
+
+    @property
+    def num_envs(self) -> int:
+        return self.cfg.num_envs
+
+
+

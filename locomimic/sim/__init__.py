@@ -1,0 +1,5 @@
+"""Batched MuJoCo Warp simulation with zero-copy torch views."""
+
+from locomimic.sim.simulation import Simulation, SimulationCfg
+
+__all__ = ["Simulation", "SimulationCfg"]

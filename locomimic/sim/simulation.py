@@ -1,0 +1,222 @@
+"""One ``mjw.Model`` / ``mjw.Data`` for ``num_envs`` worlds, stepped by a captured CUDA graph on GPU.
+
+The torch tensors handed out (:attr:`Simulation.data` views, :meth:`model_field`) alias warp
+memory; they are created once and never rebound, because a captured graph holds raw pointers.
+On CUDA, torch is put on warp's stream so that torch ops and graph launches are ordered without
+host synchronisation.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import Literal
+
+import mujoco
+import numpy as np
+import torch
+import warp as wp
+
+wp.config.quiet = os.environ.get("LOCOMIMIC_WARP_VERBOSE", "0") != "1"
+
+import mujoco_warp as mjw  # noqa: E402  (after the warp config)
+
+
+@dataclass(kw_only=True)
+class SimulationCfg:
+    timestep: float = 0.005
+    """Physics step [s]."""
+    iterations: int = 10
+    """Constraint solver iterations."""
+    ls_iterations: int = 20
+    """Line-search iterations of the Newton/CG solver."""
+    solver: Literal["newton", "cg"] = "newton"
+    integrator: Literal["euler", "implicitfast"] = "implicitfast"
+    gravity: tuple[float, float, float] | None = None
+    """Override the model's gravity (e.g. the passive walker's rotated gravity)."""
+    nconmax: int | None = None
+    """Contacts per world; None sizes from the model (``contacts_per_geom_pair`` x colliding pairs, capped)."""
+    njmax: int | None = None
+    """Constraint rows per world; None sizes from the model."""
+    contacts_per_world: int | None = None
+    """Shortcut: set both buffers from a contact budget per world."""
+    use_cuda_graph: bool = True
+    """Capture the physics substeps as a CUDA graph on GPU (ignored on CPU)."""
+    nan_guard: bool = True
+    """Reset worlds whose state is not finite instead of propagating NaN."""
+    extra_model_fields: tuple[str, ...] = field(default_factory=tuple)
+    """Model fields to make per-world from the start (randomization events add theirs)."""
+
+
+def _torch_device(device: str | torch.device) -> torch.device:
+    device = torch.device(device)
+    if device.type == "cuda" and device.index is None:
+        device = torch.device("cuda", torch.cuda.current_device())
+    return device
+
+
+class DataViews:
+    """Zero-copy torch views of ``mjw.Data`` fields, ``[num_envs, ...]`` (quaternions wxyz)."""
+
+    _FIELDS = (
+        "qpos", "qvel", "qacc", "ctrl", "act", "qfrc_applied", "xfrc_applied", "xpos", "xquat", "xmat",
+        "xipos", "cvel", "subtree_com", "site_xpos", "site_xmat", "geom_xpos", "sensordata",
+        "actuator_force", "qfrc_actuator", "qacc_warmstart", "cacc", "cfrc_int", "cfrc_ext", "time",
+        "mocap_pos", "mocap_quat",
+    )
+
+    def __init__(self, data: mjw.Data):
+        for name in self._FIELDS:
+            arr = getattr(data, name, None)
+            if arr is None:
+                continue
+            setattr(self, name, wp.to_torch(arr))
+
+
+class Simulation:
+    """Batched physics over ``num_envs`` worlds of one compiled ``MjModel``."""
+
+    def __init__(
+        self,
+        mj_model: mujoco.MjModel,
+        num_envs: int,
+        device: str | torch.device,
+        cfg: SimulationCfg,
+        mj_data: mujoco.MjData | None = None,
+    ):
+        self.cfg = cfg
+        self.num_envs = num_envs
+        self.device = _torch_device(device)
+        self.mj_model = mj_model
+        self._configure_options(mj_model, cfg)
+        self.mj_data = mj_data if mj_data is not None else mujoco.MjData(mj_model)
+        mujoco.mj_forward(mj_model, self.mj_data)
+        self.wp_device = wp.get_device(str(self.device))
+        if self.device.type == "cuda":
+            # one stream for torch and warp: ordered without host syncs, and capturable
+            torch.cuda.set_stream(wp.stream_to_torch(self.wp_device.stream))
+        nconmax, njmax = self._buffer_sizes(mj_model, cfg)
+        with wp.ScopedDevice(self.wp_device):
+            self.model = mjw.put_model(mj_model)
+            self.wp_data = mjw.put_data(mj_model, self.mj_data, nworld=num_envs, nconmax=nconmax, njmax=njmax)
+        self.nconmax, self.njmax = nconmax, njmax
+        self.data = DataViews(self.wp_data)
+        self._expanded: set[str] = set()
+        self._graphs: dict[str, object] = {}
+        self._model_views: dict[str, torch.Tensor] = {}
+        self.expand_model_fields(cfg.extra_model_fields)
+        # initial state of every world, restored by reset()
+        self.default_qpos = self.data.qpos[0].clone()
+        self.default_qvel = self.data.qvel[0].clone()
+
+    # ------------------------------------------------------------------ setup
+    @staticmethod
+    def _configure_options(m: mujoco.MjModel, cfg: SimulationCfg) -> None:
+        m.opt.timestep = cfg.timestep
+        m.opt.iterations = cfg.iterations
+        m.opt.ls_iterations = cfg.ls_iterations
+        m.opt.solver = {"newton": mujoco.mjtSolver.mjSOL_NEWTON, "cg": mujoco.mjtSolver.mjSOL_CG}[cfg.solver]
+        m.opt.integrator = {
+            "euler": mujoco.mjtIntegrator.mjINT_EULER,
+            "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+        }[cfg.integrator]
+        if cfg.gravity is not None:
+            m.opt.gravity[:] = cfg.gravity
+
+    @staticmethod
+    def _buffer_sizes(m: mujoco.MjModel, cfg: SimulationCfg) -> tuple[int, int]:
+        """Contact and constraint capacity per world, from the model rather than worst-case constants."""
+        if cfg.contacts_per_world is not None:
+            nconmax = cfg.contacts_per_world
+        elif cfg.nconmax is not None:
+            nconmax = cfg.nconmax
+        else:
+            # geoms that can collide with something; each pair yields at most a few contacts (box-plane: 4)
+            collide = int(((m.geom_contype != 0) | (m.geom_conaffinity != 0)).sum())
+            nconmax = max(8, min(4 * collide, 256))
+        if cfg.njmax is not None:
+            njmax = cfg.njmax
+        else:
+            # pyramidal friction cone: 2 * (condim - 1) rows per contact, plus limits and equalities
+            njmax = 6 * nconmax + int(m.njnt) + 6 * int(m.neq)
+        return nconmax, njmax
+
+    # ------------------------------------------------------------------ model fields
+    def expand_model_fields(self, names: tuple[str, ...] | list[str]) -> None:
+        """Give each world its own copy of the named model fields (for randomization).
+
+        Replaces the shared ``[1, ...]`` warp arrays by tiled ``[num_envs, ...]`` ones and drops
+        captured graphs (they hold the old pointers); they are re-captured on the next step.
+        """
+        new = [n for n in names if n not in self._expanded]
+        for name in new:
+            arr = getattr(self.model, name, None)
+            if not isinstance(arr, wp.array):
+                raise ValueError(f"SimulationCfg: model field {name!r} is not an array field of mjw.Model")
+            if arr.ndim == 0 or arr.shape[0] != 1:
+                raise ValueError(f"model field {name!r} has shape {arr.shape}; expected a shared leading dimension 1")
+            host = arr.numpy()
+            tiled = np.ascontiguousarray(np.repeat(host, self.num_envs, axis=0))
+            setattr(self.model, name, wp.array(tiled, dtype=arr.dtype, device=self.wp_device))
+            self._expanded.add(name)
+            self._model_views.pop(name, None)
+        if new:
+            self._graphs.clear()
+
+    def model_field(self, name: str) -> torch.Tensor:
+        """Torch view of a model field; ``[num_envs, ...]`` once expanded, ``[1, ...]`` while shared."""
+        if name not in self._model_views:
+            self._model_views[name] = wp.to_torch(getattr(self.model, name))
+        return self._model_views[name]
+
+    # ------------------------------------------------------------------ stepping
+    def _run(self, key: str, fn) -> None:
+        """Run ``fn`` (warp launches only) directly, or as a captured graph on CUDA."""
+        if self.device.type != "cuda" or not self.cfg.use_cuda_graph:
+            with wp.ScopedDevice(self.wp_device):
+                fn()
+            return
+        graph = self._graphs.get(key)
+        if graph is None:
+            with wp.ScopedDevice(self.wp_device):
+                fn()  # warm-up compiles and loads every kernel before capture
+                with wp.ScopedCapture() as capture:
+                    fn()
+            graph = self._graphs[key] = capture.graph
+        wp.capture_launch(graph)
+
+    def step(self, substeps: int = 1) -> None:
+        """Advance every world by ``substeps`` physics steps."""
+        self._run(f"step{substeps}", lambda: [mjw.step(self.model, self.wp_data) for _ in range(substeps)])
+
+    def forward(self) -> None:
+        """Recompute kinematics (xpos, xquat, site poses, com velocities) from qpos/qvel."""
+
+        def fwd():
+            mjw.kinematics(self.model, self.wp_data)
+            mjw.com_pos(self.model, self.wp_data)
+            mjw.com_vel(self.model, self.wp_data)
+
+        self._run("forward", fwd)
+
+    def full_forward(self) -> None:
+        """``mj_forward`` on every world (sensors and contacts too)."""
+        self._run("full_forward", lambda: mjw.forward(self.model, self.wp_data))
+
+    # ------------------------------------------------------------------ resets and guards
+    def reset(self, env_mask: torch.Tensor) -> None:
+        """Restore the default state of the worlds where ``env_mask`` ([num_envs] bool) is set."""
+        m = env_mask.unsqueeze(-1)
+        d = self.data
+        d.qpos.copy_(torch.where(m, self.default_qpos, d.qpos))
+        d.qvel.copy_(torch.where(m, self.default_qvel, d.qvel))
+        d.qacc_warmstart.masked_fill_(m, 0.0)
+        d.xfrc_applied.masked_fill_(m.unsqueeze(-1), 0.0)
+        d.qfrc_applied.masked_fill_(m, 0.0)
+        if d.act.shape[-1]:
+            d.act.masked_fill_(m, 0.0)
+
+    def nonfinite_worlds(self) -> torch.Tensor:
+        """``[num_envs]`` bool: worlds whose qpos, qvel or qacc hold NaN/Inf (no host sync)."""
+        d = self.data
+        return ~(torch.isfinite(d.qpos).all(-1) & torch.isfinite(d.qvel).all(-1) & torch.isfinite(d.qacc).all(-1))

@@ -1,0 +1,158 @@
+"""Turn root + joint trajectories into a :class:`MotionClip`: resampling, forward kinematics, velocities.
+
+Velocities are finite differences of the kinematic trajectory (central inside, one-sided at the two
+ends), in the world frame: linear from body positions, angular from the rotation vector of
+``q[t+1] * q[t-1]^-1``, joints from joint angles.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import mujoco
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from locomimic.motions.formats import MotionClip, MotionFormatError, load_csv, save_npz
+from locomimic.utils.math import quat_box_minus, slerp
+
+
+def resample(root_pos: np.ndarray, root_quat: np.ndarray, joint_pos: np.ndarray, input_fps: float,
+             output_fps: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Resample a trajectory to ``output_fps``: lerp positions and joints, slerp the root quaternion.
+
+    Output frames sit at ``k / output_fps`` for every ``k`` whose time lies within the input's span
+    ``[0, (T - 1) / input_fps]``; both ends are kept when they fall on the output grid.
+    Shapes: ``root_pos [T, 3]``, ``root_quat [T, 4]`` wxyz, ``joint_pos [T, J]``.
+    """
+    if input_fps <= 0 or output_fps <= 0:
+        raise ValueError(f"resample: expected fps > 0, found input_fps={input_fps}, output_fps={output_fps}")
+    num_in = root_pos.shape[0]
+    if root_quat.shape[0] != num_in or joint_pos.shape[0] != num_in:
+        raise ValueError(f"resample: frame counts differ: root_pos {num_in}, root_quat {root_quat.shape[0]}, joint_pos {joint_pos.shape[0]}")
+    if num_in < 2 or input_fps == output_fps:
+        return root_pos.copy(), root_quat.copy(), joint_pos.copy()
+    duration = (num_in - 1) / input_fps
+    # the small slack keeps the last frame when duration * output_fps is an integer up to rounding
+    num_out = int(np.floor(duration * output_fps + 1e-6)) + 1
+    frame = np.arange(num_out) * (input_fps / output_fps)  # fractional input frame of each output frame
+    i0 = np.minimum(np.floor(frame).astype(np.int64), num_in - 2)
+    alpha = frame - i0  # [num_out] in [0, 1]
+    lerp = lambda x: x[i0] + alpha[:, None] * (x[i0 + 1] - x[i0])  # noqa: E731
+    quat = slerp(torch.from_numpy(root_quat[i0]), torch.from_numpy(root_quat[i0 + 1]), torch.from_numpy(alpha)).numpy()
+    return lerp(root_pos), quat.astype(root_quat.dtype, copy=False), lerp(joint_pos)
+
+
+def clip_from_qpos(model: mujoco.MjModel, root_pos: np.ndarray, root_quat_wxyz: np.ndarray, joint_pos: np.ndarray,
+                   fps: float, joint_names: Sequence[str] | None = None, body_names: Sequence[str] | None = None,
+                   progress: bool = False) -> MotionClip:
+    """Forward kinematics of every frame, plus finite-difference velocities.
+
+    ``root_pos [T, 3]`` and ``root_quat_wxyz [T, 4]`` set the model's free joint; ``joint_pos [T, J]``
+    holds the angles of ``joint_names`` (default: every hinge/slide joint in model order), placed
+    into qpos by name. The clip keeps ``body_names`` (default: every body except the world).
+    Joints of the model not named keep their ``qpos0`` value.
+    """
+    num_frames = root_pos.shape[0]
+    if root_quat_wxyz.shape != (num_frames, 4) or root_pos.shape != (num_frames, 3) or joint_pos.ndim != 2 \
+            or joint_pos.shape[0] != num_frames:
+        raise ValueError(
+            f"clip_from_qpos: expected root_pos [T, 3], root_quat_wxyz [T, 4], joint_pos [T, J]; found "
+            f"{list(root_pos.shape)}, {list(root_quat_wxyz.shape)}, {list(joint_pos.shape)}"
+        )
+    free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+    if len(free) != 1:
+        raise ValueError(f"clip_from_qpos: expected a model with exactly one free joint (the root), found {len(free)}")
+    root_adr = model.jnt_qposadr[free[0]]
+
+    if joint_names is None:
+        one_dof = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+        joint_names = [model.joint(j).name for j in range(model.njnt) if int(model.jnt_type[j]) in one_dof]
+    joint_names = list(joint_names)
+    if joint_pos.shape[1] != len(joint_names):
+        raise ValueError(f"clip_from_qpos: joint_pos has {joint_pos.shape[1]} columns, expected {len(joint_names)} (one per joint name)")
+    joint_adr = np.asarray([model.jnt_qposadr[_id(model, mujoco.mjtObj.mjOBJ_JOINT, n, "joint")] for n in joint_names],
+                           dtype=np.int64)
+
+    if body_names is None:
+        body_names = [model.body(b).name for b in range(1, model.nbody)]
+    body_names = list(body_names)
+    body_ids = np.asarray([_id(model, mujoco.mjtObj.mjOBJ_BODY, n, "body") for n in body_names], dtype=np.int64)
+
+    data = mujoco.MjData(model)
+    qpos = np.tile(model.qpos0, (num_frames, 1))
+    qpos[:, root_adr:root_adr + 3] = root_pos
+    qpos[:, root_adr + 3:root_adr + 7] = root_quat_wxyz
+    qpos[:, joint_adr] = joint_pos
+    body_pos_w = np.empty((num_frames, len(body_ids), 3))
+    body_quat_w = np.empty((num_frames, len(body_ids), 4))
+    for t in tqdm(range(num_frames), desc="forward kinematics", unit="frame", disable=not progress):
+        data.qpos[:] = qpos[t]
+        mujoco.mj_kinematics(model, data)
+        body_pos_w[t] = data.xpos[body_ids]
+        body_quat_w[t] = data.xquat[body_ids]
+
+    dt = 1.0 / fps
+    f32 = lambda x: np.ascontiguousarray(x, dtype=np.float32)  # noqa: E731
+    return MotionClip(
+        fps=float(fps),
+        joint_names=joint_names,
+        body_names=body_names,
+        joint_pos=f32(joint_pos),
+        joint_vel=f32(finite_difference(joint_pos, dt)),
+        body_pos_w=f32(body_pos_w),
+        body_quat_w=f32(body_quat_w),
+        body_lin_vel_w=f32(finite_difference(body_pos_w, dt)),
+        body_ang_vel_w=f32(angular_velocity(body_quat_w, dt)),
+    )
+
+
+def finite_difference(x: np.ndarray, dt: float) -> np.ndarray:
+    """Time derivative along axis 0: central differences inside, one-sided at the ends; zero for 1 frame."""
+    if x.shape[0] < 2:
+        return np.zeros_like(x)
+    return np.gradient(x, dt, axis=0)
+
+
+def angular_velocity(quat_w: np.ndarray, dt: float) -> np.ndarray:
+    """World-frame angular velocity ``[T, ..., 3]`` of orientations ``quat_w [T, ..., 4]`` (wxyz).
+
+    Central: ``log(q[t+1] q[t-1]^-1) / (2 dt)``; one-sided at the ends. Sign flips of ``q`` are harmless.
+    """
+    if quat_w.shape[0] < 2:
+        return np.zeros(quat_w.shape[:-1] + (3,), dtype=quat_w.dtype)
+    q = torch.from_numpy(np.ascontiguousarray(quat_w, dtype=np.float64))
+    omega = torch.empty(q.shape[:-1] + (3,), dtype=torch.float64)
+    omega[1:-1] = quat_box_minus(q[2:], q[:-2]) / (2 * dt)
+    omega[0] = quat_box_minus(q[1], q[0]) / dt
+    omega[-1] = quat_box_minus(q[-1], q[-2]) / dt
+    return omega.numpy()
+
+
+def convert_csv(in_path: str | Path, out_path: str | Path, input_fps: float = 30.0, output_fps: float = 50.0,
+                model: mujoco.MjModel | None = None, progress: bool = False) -> MotionClip:
+    """Retargeted LAFAN1 G1 CSV -> NPZ: load, resample, forward kinematics, save. Returns the clip.
+
+    The CSV's 29 joint columns follow the G1 joint order (``locomimic.robots.unitree_g1.JOINT_NAMES``);
+    ``model`` defaults to the project's G1 and may be any model that has those joints and a free root.
+    """
+    from locomimic.robots.unitree_g1 import JOINT_NAMES, g1_model  # the robot package is only needed here
+
+    root_pos, root_quat, joint_pos = load_csv(in_path)
+    root_pos, root_quat, joint_pos = resample(root_pos, root_quat, joint_pos, input_fps, output_fps)
+    model = model if model is not None else g1_model(with_actuators=False)
+    try:
+        clip = clip_from_qpos(model, root_pos, root_quat, joint_pos, output_fps, joint_names=JOINT_NAMES, progress=progress)
+    except ValueError as e:
+        raise MotionFormatError(f"{in_path}: {e}") from e
+    save_npz(clip, out_path)
+    return clip
+
+
+def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str, what: str) -> int:
+    i = mujoco.mj_name2id(model, kind, name)
+    if i < 0:
+        raise ValueError(f"clip_from_qpos: {what} {name!r} is not in the model")
+    return i

@@ -1,0 +1,110 @@
+"""The cart-pole task: the cart's PD position target is the action; keep the pole upright."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import torch
+
+from locomimic import mdp
+from locomimic.envs import ManagerBasedRlEnvCfg
+from locomimic.managers import (
+    EventTermCfg,
+    GaussianNoiseCfg,
+    JointPositionActionCfg,
+    ObservationGroupCfg,
+    ObservationTermCfg,
+    RewardTermCfg,
+    TerminationTermCfg,
+)
+from locomimic.scene import ActuatorCfg, EntityCfg, SceneCfg, SceneEntityCfg
+from locomimic.sim import SimulationCfg
+
+CARTPOLE_XML = """
+<mujoco model="cartpole">
+  <worldbody>
+    <body name="cart" pos="0 0 0.5">
+      <joint name="slider" type="slide" axis="1 0 0" range="-3 3" limited="true" damping="0.1"/>
+      <geom name="cart" type="box" size="0.2 0.15 0.1" mass="1" contype="0" conaffinity="0"/>
+      <body name="pole">
+        <joint name="hinge" type="hinge" axis="0 1 0" damping="0.01"/>
+        <geom name="pole" type="capsule" fromto="0 0 0 0 0 0.8" size="0.03" mass="0.2" contype="0" conaffinity="0"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+CARTPOLE = EntityCfg(
+    spec_fn=lambda: mujoco.MjSpec.from_string(CARTPOLE_XML),
+    actuators=(ActuatorCfg(joint_names_expr=("slider",), stiffness=60.0, damping=8.0, effort_limit=60.0),),
+)
+_POLE = SceneEntityCfg("robot", joint_names=("hinge",))
+_CART = SceneEntityCfg("robot", joint_names=("slider",))
+
+
+def pole_upright(env, entity_cfg: SceneEntityCfg = _POLE) -> torch.Tensor:
+    return torch.cos(env.scene[entity_cfg.name].data.joint_pos[:, entity_cfg.joint_ids]).squeeze(-1)
+
+
+def pole_angle_abs(env, entity_cfg: SceneEntityCfg = _POLE) -> torch.Tensor:
+    return env.scene[entity_cfg.name].data.joint_pos[:, entity_cfg.joint_ids].abs().squeeze(-1)
+
+
+@dataclass(kw_only=True)
+class CartpoleEnvCfg(ManagerBasedRlEnvCfg):
+    scene: SceneCfg = field(default_factory=lambda: SceneCfg(num_envs=64, entities={"robot": CARTPOLE}, terrain=None))
+    sim: SimulationCfg = field(default_factory=lambda: SimulationCfg(timestep=0.01, iterations=1, ls_iterations=1))
+    decimation: int = 2
+    episode_length_s: float = 5.0
+    observations: dict = field(
+        default_factory=lambda: {
+            "policy": ObservationGroupCfg(
+                terms={
+                    "joint_pos": ObservationTermCfg(func=mdp.joint_pos_rel, noise=GaussianNoiseCfg(std=0.01)),
+                    "joint_vel": ObservationTermCfg(func=mdp.joint_vel_rel, noise=GaussianNoiseCfg(std=0.01)),
+                },
+                enable_corruption=True,
+            )
+        }
+    )
+    actions: dict = field(default_factory=lambda: {"cart": JointPositionActionCfg(joint_names=("slider",), scale=1.0)})
+    rewards: dict = field(
+        default_factory=lambda: {
+            "alive": RewardTermCfg(func=mdp.is_alive, weight=1.0),
+            "upright": RewardTermCfg(func=pole_upright, weight=1.0),
+            "cart_vel": RewardTermCfg(func=mdp.joint_vel_l2, weight=-0.01, params={"entity_cfg": _CART}),
+            "terminated": RewardTermCfg(func=mdp.is_terminated, weight=-2.0),
+        }
+    )
+    terminations: dict = field(
+        default_factory=lambda: {
+            "time_out": TerminationTermCfg(func=mdp.time_out, time_out=True),
+            "pole_fell": TerminationTermCfg(
+                func=mdp.joint_pos_out_of_bounds, params={"bounds": (-0.5, 0.5), "entity_cfg": _POLE}
+            ),
+            "cart_out": TerminationTermCfg(
+                func=mdp.joint_pos_out_of_bounds, params={"bounds": (-2.5, 2.5), "entity_cfg": _CART}
+            ),
+        }
+    )
+    events: dict = field(
+        default_factory=lambda: {
+            "reset_joints": EventTermCfg(
+                func=mdp.reset_joints_by_offset,
+                mode="reset",
+                params={"position_range": (-0.1, 0.1), "velocity_range": (-0.1, 0.1)},
+            )
+        }
+    )
+
+
+def cartpole_ppo_cfg() -> dict:
+    """Overrides of the generic PPO config (``conf/agent/ppo.yaml``) for this task."""
+    return {
+        "num_steps_per_env": 32,
+        "actor": {"hidden_dims": [32, 32], "distribution_cfg": {"init_std": 0.5}},
+        "critic": {"hidden_dims": [32, 32]},
+        "algorithm": {"learning_rate": 1e-3, "entropy_coef": 0.0, "num_mini_batches": 2},
+    }
