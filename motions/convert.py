@@ -31,7 +31,10 @@ def resample(root_pos: np.ndarray, root_quat: np.ndarray, joint_pos: np.ndarray,
         raise ValueError(f"resample: expected fps > 0, found input_fps={input_fps}, output_fps={output_fps}")
     num_in = root_pos.shape[0]
     if root_quat.shape[0] != num_in or joint_pos.shape[0] != num_in:
-        raise ValueError(f"resample: frame counts differ: root_pos {num_in}, root_quat {root_quat.shape[0]}, joint_pos {joint_pos.shape[0]}")
+        raise ValueError(
+            f"resample: frame counts differ: root_pos {num_in}, root_quat {root_quat.shape[0]}, "
+            f"joint_pos {joint_pos.shape[0]}"
+        )
     if num_in < 2 or input_fps == output_fps:
         return root_pos.copy(), root_quat.copy(), joint_pos.copy()
     duration = (num_in - 1) / input_fps
@@ -72,7 +75,10 @@ def clip_from_qpos(model: mujoco.MjModel, root_pos: np.ndarray, root_quat_wxyz: 
         joint_names = [model.joint(j).name for j in range(model.njnt) if int(model.jnt_type[j]) in one_dof]
     joint_names = list(joint_names)
     if joint_pos.shape[1] != len(joint_names):
-        raise ValueError(f"clip_from_qpos: joint_pos has {joint_pos.shape[1]} columns, expected {len(joint_names)} (one per joint name)")
+        raise ValueError(
+            f"clip_from_qpos: joint_pos has {joint_pos.shape[1]} columns, "
+            f"expected {len(joint_names)} (one per joint name)"
+        )
     joint_adr = np.asarray([model.jnt_qposadr[_id(model, mujoco.mjtObj.mjOBJ_JOINT, n, "joint")] for n in joint_names],
                            dtype=np.int64)
 
@@ -144,7 +150,8 @@ def convert_csv(in_path: str | Path, out_path: str | Path, input_fps: float = 30
     root_pos, root_quat, joint_pos = resample(root_pos, root_quat, joint_pos, input_fps, output_fps)
     model = model if model is not None else g1_model(with_actuators=False)
     try:
-        clip = clip_from_qpos(model, root_pos, root_quat, joint_pos, output_fps, joint_names=JOINT_NAMES, progress=progress)
+        clip = clip_from_qpos(model, root_pos, root_quat, joint_pos, output_fps, joint_names=JOINT_NAMES,
+                              progress=progress)
     except ValueError as e:
         raise MotionFormatError(f"{in_path}: {e}") from e
     save_npz(clip, out_path)

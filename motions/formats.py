@@ -66,7 +66,7 @@ class MotionClip:
     def select(self, joint_names: Sequence[str] | None = None, body_names: Sequence[str] | None = None,
                source: str = "<clip>") -> MotionClip:
         """This clip restricted to and reordered as the requested names (see :func:`load_npz`)."""
-        arrays = {f: getattr(self, f) for f in ARRAY_FIELDS}
+        arrays = {f: np.asarray(getattr(self, f)) for f in ARRAY_FIELDS}
         arrays["fps"] = np.asarray(self.fps)
         if self.joint_names:
             arrays["joint_names"] = np.asarray(self.joint_names)
@@ -150,12 +150,16 @@ def load_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if bad.any():
         i = int(np.argmax(bad))
         col = int(np.argmax(~np.isfinite(table[i])))
-        raise MotionFormatError(f"{source}:{lines[i]}: expected finite values, found {table[i, col]} in column {col + 1}")
+        raise MotionFormatError(
+            f"{source}:{lines[i]}: expected finite values, found {table[i, col]} in column {col + 1}"
+        )
     quat_xyzw = table[:, 3:7]
     norm = np.linalg.norm(quat_xyzw, axis=1)
     if (norm < 0.5).any():
         i = int(np.argmax(norm < 0.5))
-        raise MotionFormatError(f"{source}:{lines[i]}: expected a unit root quaternion (columns 4-7), found norm {norm[i]:.3g}")
+        raise MotionFormatError(
+            f"{source}:{lines[i]}: expected a unit root quaternion (columns 4-7), found norm {norm[i]:.3g}"
+        )
     root_quat = quat_xyzw[:, [3, 0, 1, 2]] / norm[:, None]
     return table[:, 0:3].copy(), root_quat, table[:, 7:].copy()
 
@@ -166,7 +170,9 @@ def load_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def _validate(arrays: dict[str, np.ndarray], source: str) -> None:
     missing = [k for k in ("fps",) + ARRAY_FIELDS if k not in arrays]
     if missing:
-        raise MotionFormatError(f"{source}: missing field(s) {', '.join(missing)} (expected {', '.join(('fps',) + ARRAY_FIELDS)})")
+        raise MotionFormatError(
+            f"{source}: missing field(s) {', '.join(missing)} (expected {', '.join(('fps',) + ARRAY_FIELDS)})"
+        )
 
     fps = np.asarray(arrays["fps"])
     if fps.size != 1 or not np.issubdtype(fps.dtype, np.number):
@@ -188,7 +194,10 @@ def _validate(arrays: dict[str, np.ndarray], source: str) -> None:
     for k, shape in expected.items():
         if arrays[k].shape != shape:
             want = "[" + ", ".join("B" if s is None else str(s) for s in shape) + "]"
-            raise MotionFormatError(f"{source}: field {k}: expected shape {want} (T={T}, J={J} from joint_pos), found {list(arrays[k].shape)}")
+            raise MotionFormatError(
+                f"{source}: field {k}: expected shape {want} (T={T}, J={J} from joint_pos), "
+                f"found {list(arrays[k].shape)}"
+            )
     for k in ARRAY_FIELDS:
         finite = np.isfinite(arrays[k])
         if not finite.all():
@@ -206,13 +215,19 @@ def _validate(arrays: dict[str, np.ndarray], source: str) -> None:
         if key not in arrays:
             continue
         names = arrays[key]
-        if names.ndim != 1 or names.dtype.kind not in "US":
-            raise MotionFormatError(f"{source}: field {key}: expected a 1-D array of strings, found shape {names.shape} dtype {names.dtype}")
+        if names.ndim != 1 or names.dtype.kind != "U":
+            raise MotionFormatError(
+                f"{source}: field {key}: expected a 1-D array of strings, found shape {names.shape} dtype {names.dtype}"
+            )
         if len(names) != count:
-            raise MotionFormatError(f"{source}: field {key}: expected {count} names (from the data arrays), found {len(names)}")
+            raise MotionFormatError(
+                f"{source}: field {key}: expected {count} names (from the data arrays), found {len(names)}"
+            )
         unique, counts = np.unique(names, return_counts=True)
         if (counts > 1).any():
-            raise MotionFormatError(f"{source}: field {key}: expected unique names, found duplicates {unique[counts > 1].tolist()}")
+            raise MotionFormatError(
+                f"{source}: field {key}: expected unique names, found duplicates {unique[counts > 1].tolist()}"
+            )
 
 
 def _name_index(file_names: list[str] | None, requested: Sequence[str] | None, count: int, key: str,
@@ -226,14 +241,20 @@ def _name_index(file_names: list[str] | None, requested: Sequence[str] | None, c
     if file_names is None:
         if len(requested) != count:
             raise MotionFormatError(
-                f"{source}: field {key}: the file has no names and {count} entries, expected {len(requested)} as requested"
+                f"{source}: field {key}: the file has no names and {count} entries, "
+                f"expected {len(requested)} as requested"
             )
-        warnings.warn(f"{source}: no {key} stored; trusting that its {count} entries follow the requested order", stacklevel=3)
+        warnings.warn(
+            f"{source}: no {key} stored; trusting that its {count} entries follow the requested order",
+            stacklevel=3
+        )
         return None, requested
     lookup = {n: i for i, n in enumerate(file_names)}
     missing = [n for n in requested if n not in lookup]
     if missing:
-        raise MotionFormatError(f"{source}: field {key}: requested name(s) {missing} not in the file (found {file_names})")
+        raise MotionFormatError(
+            f"{source}: field {key}: requested name(s) {missing} not in the file (found {file_names})"
+        )
     return np.asarray([lookup[n] for n in requested], dtype=np.int64), requested
 
 

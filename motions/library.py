@@ -64,7 +64,9 @@ class MotionLibrary:
         self.body_names: list[str] = list(first.body_names)
         self.num_clips = len(loaded)
 
-        cat = lambda field: torch.cat([torch.as_tensor(getattr(c, field)) for c in loaded]).to(self.device)  # noqa: E731
+        def cat(field: str) -> torch.Tensor:
+            return torch.cat([torch.as_tensor(getattr(c, field)) for c in loaded]).to(self.device)
+
         self.joint_pos = cat("joint_pos")  # [total_frames, J]
         self.joint_vel = cat("joint_vel")
         self.body_pos_w = cat("body_pos_w")  # [total_frames, B, 3]
@@ -83,7 +85,10 @@ class MotionLibrary:
         else:
             w = torch.as_tensor(weights, dtype=torch.float32)
             if w.shape != (self.num_clips,) or not torch.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
-                raise ValueError(f"MotionLibrary: expected {self.num_clips} non-negative weights with a positive sum, found {weights}")
+                raise ValueError(
+                    f"MotionLibrary: expected {self.num_clips} non-negative weights with a positive sum, "
+                    f"found {weights}"
+                )
             self.weights = w.to(self.device)
         self._uniform = weights is None
 
@@ -91,7 +96,9 @@ class MotionLibrary:
         """Positions of ``names`` along the body axis; a missing name fails naming it."""
         missing = [n for n in names if n not in self.body_names]
         if missing:
-            raise MotionFormatError(f"MotionLibrary: body name(s) {missing} not in the motion (found {self.body_names})")
+            raise MotionFormatError(
+                f"MotionLibrary: body name(s) {missing} not in the motion (found {self.body_names})"
+            )
         return [self.body_names.index(n) for n in names]
 
     def state_at_frame(self, clip_ids: torch.Tensor, frame_ids: torch.Tensor) -> MotionState:

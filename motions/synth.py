@@ -17,19 +17,19 @@ import numpy as np
 
 from locomimic.robots.unitree_g1 import (
     BODY_NAMES,
-    DEFAULT_ROOT_HEIGHT,
     FOOT_BODY_NAMES,
     FOOT_SITE_NAMES,
     JOINT_NAMES,
     default_qpos,
     g1_model,
+    sole_heights,
 )
 
 STAND_S = 1.0
 """Standing time at the start and at the end of the clip [s]."""
 DOUBLE_SUPPORT_FRACTION = 0.2
 """Part of each step with both feet down, at the step's start (weight transfer)."""
-LIFT_DELAY_FRACTION = 0.15
+LIFT_DELAY_FRACTION = 0.1
 """Part of the swing at each end during which the foot moves only vertically, so it never scuffs."""
 LIFT_HEIGHT = 0.065
 """Peak sole clearance of a swing foot [m]."""
@@ -182,8 +182,11 @@ def synthesize_walk(
     t = np.arange(num_frames) / fps
     ik = _LegIK(model)
 
-    # The default pose fixes the feet's standing positions and orientations.
+    # The default pose, lowered until the soles touch the ground, fixes the feet's standing poses.
     q_default = default_qpos()
+    ik.data.qpos[:] = q_default
+    mujoco.mj_kinematics(model, ik.data)
+    q_default[2] -= sole_heights(model, ik.data).min()
     ik.data.qpos[:] = q_default
     mujoco.mj_kinematics(model, ik.data)
     site0 = ik.data.site_xpos[ik.site_ids].copy()  # [2, 3]
@@ -197,9 +200,10 @@ def synthesize_walk(
     ahead = np.clip((feet[:, 0, 0] - feet[:, 1, 0]) / step_length, -1.5, 1.5)  # >0: left foot ahead
     ahead = _smooth(ahead, 0.1 * step_time * fps)
     root_pos = np.empty((num_frames, 3))
-    root_pos[:, :2] = _smooth(feet[:, :, :2].mean(1), 0.35 * step_time * fps)
+    pelvis_from_feet = q_default[:2] - site0[:, :2].mean(0)  # the sites sit under the balls of the feet
+    root_pos[:, :2] = _smooth(feet[:, :, :2].mean(1), 0.35 * step_time * fps) + pelvis_from_feet
     root_pos[:, 1] += SWAY_AMPLITUDE * _smooth(weight, 0.2 * step_time * fps)
-    root_pos[:, 2] = DEFAULT_ROOT_HEIGHT
+    root_pos[:, 2] = q_default[2]
     yaw = -YAW_AMPLITUDE * ahead
     root_quat = _yaw_quat(yaw)
 
@@ -237,20 +241,11 @@ def synthesize_walk_clip(
     )
 
 
-def cache_dir() -> Path:
-    """``$LOCOMIMIC_CACHE`` if set, else ``~/.cache/locomimic``."""
-    return Path(os.environ.get("LOCOMIMIC_CACHE", "~/.cache/locomimic")).expanduser()
-
-
 def default_walk_clip_path() -> Path:
-    """Path of the default walking clip (``<cache>/motions/walk.npz``), synthesized on first use."""
+    """``$LOCOMIMIC_CACHE/motions/walk.npz`` (default cache ``~/.cache/locomimic``), synthesized when missing."""
     from locomimic.motions.formats import save_npz
 
-    path = cache_dir() / "motions" / "walk.npz"
+    path = Path(os.environ.get("LOCOMIMIC_CACHE", "~/.cache/locomimic")).expanduser() / "motions" / "walk.npz"
     if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        # Write then rename, so parallel workers never read a half-written file.
-        tmp = path.with_name(f".{path.stem}.{os.getpid()}.npz")
-        save_npz(synthesize_walk_clip(), tmp)
-        os.replace(tmp, path)
+        save_npz(synthesize_walk_clip(), path)  # atomic: parallel workers never read half a file
     return path

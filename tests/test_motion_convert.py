@@ -163,7 +163,8 @@ def sole_height(model: mujoco.MjModel, clip, body_name: str) -> np.ndarray:
 def test_real_clip_feet_touch_the_floor_in_stance(dance, model):
     clip, _ = dance
     heights = np.stack([sole_height(model, clip, name) for name in FOOT_BODY_NAMES])  # [2, T]
-    speeds = np.stack([np.linalg.norm(clip.body_lin_vel_w[:, clip.body_names.index(n)], axis=-1) for n in FOOT_BODY_NAMES])
+    feet = [clip.body_names.index(n) for n in FOOT_BODY_NAMES]
+    speeds = np.linalg.norm(clip.body_lin_vel_w[:, feet], axis=-1).T  # [2, T]
     lowest_foot = heights.argmin(axis=0)
     stance = (speeds < 0.1) & (lowest_foot == np.arange(2)[:, None])  # [2, T]
     assert stance.any(axis=0).mean() > 0.3, "too few stance frames to judge"
@@ -184,7 +185,8 @@ def test_real_clip_velocities_integrate_to_positions(dance):
     assert err.max() < 0.025 and np.median(err) < 1e-3  # measured: 1.7 cm max (fast wrists), 0.4 mm median
     joints = clip.joint_pos.astype(np.float64)
     joint_vel = clip.joint_vel.astype(np.float64)
-    integrated = joints[0] + np.concatenate([np.zeros_like(joints[:1]), np.cumsum((joint_vel[1:] + joint_vel[:-1]) / 2 * dt, 0)])
+    steps = np.cumsum((joint_vel[1:] + joint_vel[:-1]) / 2 * dt, axis=0)
+    integrated = joints[0] + np.concatenate([np.zeros_like(joints[:1]), steps])
     assert np.median(np.abs(integrated - joints)) < 3e-3  # measured 1.3 mrad
 
     pelvis = clip.body_names.index("pelvis")
@@ -227,5 +229,6 @@ def test_real_clip_resampling_and_round_trip(dance):
 def test_convert_fails_on_a_model_without_the_joints(tmp_path):
     csv = write_analytic_csv(tmp_path / "c.csv", 30.0, duration_s=0.2)
     m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><body><freejoint/><geom size="0.1"/></body></worldbody></mujoco>')
-    with pytest.raises(MotionFormatError, match=r"c\.csv: clip_from_qpos: joint 'left_hip_pitch_joint' is not in the model"):
+    message = r"c\.csv: clip_from_qpos: joint 'left_hip_pitch_joint' is not in the model"
+    with pytest.raises(MotionFormatError, match=message):
         convert_csv(csv, tmp_path / "c.npz", model=m)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+import types
 import warnings
 from pathlib import Path
 
@@ -139,7 +141,8 @@ def test_nan_fails_naming_frame(tmp_path):
     clip = random_clip()
     clip.body_ang_vel_w[4, 1, 2] = np.nan
     path = write_arrays(tmp_path / "nan.npz", clip)
-    with pytest.raises(MotionFormatError, match=r"nan\.npz: field body_ang_vel_w: expected finite values, found non-finite at frame 4"):
+    message = r"nan\.npz: field body_ang_vel_w: expected finite values, found non-finite at frame 4"
+    with pytest.raises(MotionFormatError, match=message):
         load_npz(path)
     with pytest.raises(MotionFormatError, match=r"out\.npz: field body_ang_vel_w"):
         save_npz(clip, tmp_path / "out.npz")  # an invalid clip is never written
@@ -208,3 +211,22 @@ def test_cli_info_and_bad_file(tmp_path, capsys):
     assert motion_cli(["info", str(tmp_path / "bad.npz")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "bad.npz: not a readable NPZ" in err and "Traceback" not in err
+
+
+def test_cli_synth_writes_a_valid_clip(tmp_path, capsys):
+    out = tmp_path / "walk.npz"
+    assert motion_cli(["synth", "walk", "-o", str(out), "--duration", "3.5"]) == 0
+    assert "176 frames at 50 fps" in capsys.readouterr().out
+    clip = load_npz(out)
+    assert clip.num_frames == 176 and len(clip.joint_names) == 29 and "pelvis" in clip.body_names
+
+
+def test_cli_render_passes_paths(tmp_path, monkeypatch, capsys):
+    calls = []
+    fake = types.ModuleType("locomimic.motions.render")
+    fake.render_clip = lambda clip_path, out_path: calls.append((Path(clip_path), Path(out_path)))
+    monkeypatch.setitem(sys.modules, "locomimic.motions.render", fake)
+    assert motion_cli(["render", str(tmp_path / "clip.npz")]) == 0
+    assert motion_cli(["render", str(tmp_path / "clip.npz"), "-o", str(tmp_path / "v.mp4")]) == 0
+    assert calls == [(tmp_path / "clip.npz", tmp_path / "clip.mp4"), (tmp_path / "clip.npz", tmp_path / "v.mp4")]
+    assert capsys.readouterr().out.splitlines() == [f"wrote {tmp_path / 'clip.mp4'}", f"wrote {tmp_path / 'v.mp4'}"]

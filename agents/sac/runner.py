@@ -99,6 +99,7 @@ class SacRunner:
         cfg = self.cfg
         total = self.current_iteration + num_iterations
         env_steps = self.env.num_envs * cfg.num_steps_per_iteration
+        window = _EpisodeWindow()
         for it in range(self.current_iteration, total):
             start = time.perf_counter()
             self._collect(it)
@@ -113,8 +114,9 @@ class SacRunner:
             values["perf/buffer_steps_per_env"] = float(self.buffer.steps_per_env)
             self.current_iteration = it + 1
             self.logger.log(values, self.current_iteration)
+            window.add(values)
             if self.current_iteration % cfg.log_interval == 0 or self.current_iteration == total:
-                self.logger.progress(it, total, values)
+                self.logger.progress(it, total, values | window.pop())
             if self.log_dir is not None and self.current_iteration % cfg.save_interval == 0:
                 self.save(self.log_dir / f"model_{self.current_iteration}.pt")
         if self.log_dir is not None and num_iterations > 0 and self.current_iteration % cfg.save_interval != 0:
@@ -159,3 +161,23 @@ def _to_floats(metrics: dict[str, torch.Tensor | float], device: torch.device) -
         return {}
     stacked = torch.stack([torch.as_tensor(v, dtype=torch.float32, device=device).reshape(()) for v in metrics.values()])
     return dict(zip(metrics.keys(), stacked.tolist()))
+
+
+class _EpisodeWindow:
+    """Episode means over all iterations since the last progress line (one iteration often ends none)."""
+
+    def __init__(self):
+        self.sums = {"episode/return": 0.0, "episode/length": 0.0}
+        self.count = 0.0
+
+    def add(self, values: dict[str, float]) -> None:
+        count = values.get("episode/count", 0.0)
+        if count > 0:
+            for key in self.sums:
+                self.sums[key] += values[key] * count
+            self.count += count
+
+    def pop(self) -> dict[str, float]:
+        out = {key: total / self.count for key, total in self.sums.items()} if self.count > 0 else {}
+        self.__init__()
+        return out

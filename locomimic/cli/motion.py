@@ -71,7 +71,8 @@ def _info(args: argparse.Namespace) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description="Convert, fetch, synthesize, render and inspect motion clips.")
+    parser = argparse.ArgumentParser(prog=PROG,
+                                     description="Convert, fetch, synthesize, render and inspect motion clips.")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("convert", help="retargeted G1 CSV -> motion NPZ")
@@ -84,7 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("fetch", help="download a public clip into the cache and convert it")
     p.add_argument("dataset", choices=["lafan1"])
     p.add_argument("name", help="clip name, e.g. dance1_subject2")
-    p.add_argument("--cache", type=Path, help="cache folder (default: $LOCOMIMIC_CACHE/lafan1 or ~/.cache/locomimic/lafan1)")
+    p.add_argument("--cache", type=Path,
+                   help="cache folder (default: $LOCOMIMIC_CACHE/lafan1, else ~/.cache/locomimic/lafan1)")
     p.add_argument("--url", help="base URL (default: $LOCOMIMIC_LAFAN1_URL or the Hugging Face dataset)")
     p.add_argument("--output-fps", type=_positive, default=50.0)
     p.set_defaults(run=_fetch)

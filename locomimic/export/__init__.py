@@ -1,1 +1,5 @@
-"""export."""
+"""ONNX export of deployable policies, with metadata and an onnxruntime parity check."""
+
+from locomimic.export.onnx import check_onnx_parity, env_metadata, export_onnx
+
+__all__ = ["check_onnx_parity", "env_metadata", "export_onnx"]

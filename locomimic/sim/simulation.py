@@ -8,6 +8,7 @@ host synchronisation.
 
 from __future__ import annotations
 
+import logging
 import os
 from dataclasses import dataclass, field
 from typing import Literal
@@ -17,7 +18,9 @@ import numpy as np
 import torch
 import warp as wp
 
-wp.config.quiet = os.environ.get("LOCOMIMIC_WARP_VERBOSE", "0") != "1"
+if os.environ.get("LOCOMIMIC_WARP_VERBOSE", "0") != "1":
+    wp.config.quiet = True
+    wp.config.log_level = logging.WARNING
 
 import mujoco_warp as mjw  # noqa: E402  (after the warp config)
 

@@ -164,19 +164,24 @@ def g1_scene_spec(with_actuators: bool = True) -> mujoco.MjSpec:
     spec = g1_spec(with_actuators)
     spec.add_texture(
         name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
-        width=512, height=512, rgb1=[0.32, 0.36, 0.40], rgb2=[0.24, 0.27, 0.30],
+        width=512, height=512, rgb1=[0.46, 0.50, 0.54], rgb2=[0.36, 0.40, 0.44],
     )
-    floor_mat = spec.add_material(name="floor", texrepeat=[1.0, 1.0], reflectance=0.1)
+    floor_mat = spec.add_material(name="floor", texrepeat=[2.0, 2.0], texuniform=True, reflectance=0.05)
     floor_mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
     spec.add_texture(
         name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-        width=256, height=256, rgb1=[0.55, 0.68, 0.80], rgb2=[0.1, 0.12, 0.15],
+        width=256, height=256, rgb1=[0.62, 0.74, 0.86], rgb2=[0.2, 0.24, 0.3],
     )
     spec.worldbody.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], material="floor",
         contype=1, conaffinity=1,
     )
-    spec.worldbody.add_light(name="sun", pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    spec.worldbody.add_light(
+        name="sun", pos=[0, 0, 4], dir=[0.3, 0.4, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        diffuse=[0.7, 0.7, 0.7], castshadow=True,
+    )
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.3, 0.3, 0.3]
     return spec
 
 

@@ -1,0 +1,125 @@
+"""PPO through rsl-rl: its ``OnPolicyRunner`` and ``PPO``, with locomimic's checkpoints, progress line and export."""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import io
+import time
+from pathlib import Path
+
+import torch
+from rsl_rl.runners import OnPolicyRunner
+from tensordict import TensorDict
+
+from locomimic.envs import ManagerBasedRlEnv, RslRlVecEnv
+from locomimic.export import check_onnx_parity, env_metadata, export_onnx
+from locomimic.rl import EpisodeStats, load_checkpoint, save_checkpoint
+
+
+def _writer_cfg(backend: str, project: str) -> str | dict:
+    if backend == "wandb":
+        return {"class_name": "WandbLogWriter", "project_name": project}
+    return "tensorboard"
+
+
+class PpoRunner(OnPolicyRunner):
+    """``OnPolicyRunner`` over a :class:`ManagerBasedRlEnv`, satisfying :class:`locomimic.rl.Runner`."""
+
+    def __init__(
+        self,
+        env: ManagerBasedRlEnv,
+        cfg: dict,
+        log_dir: str | Path | None = None,
+        device: str = "cpu",
+        logger_backend: str = "tensorboard",
+        project: str = "locomimic",
+    ):
+        cfg = copy.deepcopy(cfg)
+        cfg.pop("runner", None)
+        cfg["logger"] = _writer_cfg(logger_backend, project)
+        self.lm_env = env
+        self.log_every = int(cfg.pop("log_interval", 1))
+        super().__init__(RslRlVecEnv(env, cfg.pop("clip_actions", None)), cfg, str(log_dir) if log_dir else None, device)
+        self.logger.init_logging_writer()
+        self.stats = EpisodeStats(env.num_envs, env.device)
+        self.log_dir = Path(log_dir) if log_dir else None
+
+    @property
+    def current_iteration(self) -> int:
+        return self.current_learning_iteration
+
+    def learn(self, num_iterations: int, init_at_random_ep_len: bool = False) -> None:
+        env, alg = self.env, self.alg
+        if init_at_random_ep_len:
+            env.episode_length_buf = torch.randint_like(env.episode_length_buf, high=int(env.max_episode_length))
+        obs = env.get_observations().to(self.device)
+        alg.train_mode()
+        start = self.current_learning_iteration
+        steps = self.cfg["num_steps_per_env"]
+        for it in range(start, start + num_iterations):
+            t0 = time.time()
+            with torch.inference_mode():
+                for _ in range(steps):
+                    actions = alg.act(obs)
+                    obs, rewards, dones, extras = env.step(actions.to(env.device))
+                    obs, rewards, dones = obs.to(self.device), rewards.to(self.device), dones.to(self.device)
+                    alg.process_env_step(obs, rewards, dones, extras)
+                    self.logger.process_env_step(rewards, dones, extras, None)
+                    self.stats.update(rewards, dones.bool())
+                collect_time = time.time() - t0
+                t1 = time.time()
+                alg.compute_returns(obs)
+            loss_dict = alg.update()
+            learn_time = time.time() - t1
+            self.current_learning_iteration = it + 1
+            with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl's multi-line report -> TensorBoard only
+                self.logger.log(
+                    it=it, start_it=start, total_it=start + num_iterations, collect_time=collect_time,
+                    learn_time=learn_time, loss_dict=loss_dict, learning_rate=alg.learning_rate,
+                    action_std=alg.get_policy().output_std, rnd_weight=None,
+                )
+            if (it + 1) % self.log_every == 0 or it + 1 == start + num_iterations:
+                metrics = self.stats.pop()
+                metrics["perf/steps_per_s"] = steps * env.num_envs / (collect_time + learn_time)
+                self.last_metrics = {**metrics, **{f"loss/{k}": v for k, v in loss_dict.items()}}
+                self._progress(it, start + num_iterations, metrics, collect_time, learn_time)
+            if self.log_dir is not None and (it + 1) % self.cfg["save_interval"] == 0:
+                self.save(self.log_dir / f"model_{it + 1}.pt")
+        if self.log_dir is not None:
+            self.save(self.log_dir / f"model_{self.current_learning_iteration}.pt")
+
+    def _progress(self, it: int, total: int, metrics: dict, collect: float, learn: float) -> None:
+        parts = [f"it {it + 1:>5}/{total}", f"{metrics['perf/steps_per_s']:>9,.0f} steps/s"]
+        if "episode/return" in metrics:
+            parts += [f"return {metrics['episode/return']:8.3f}", f"ep len {metrics['episode/length']:6.1f}"]
+        parts.append(f"collect {collect:.2f}s learn {learn:.2f}s")
+        print(" | ".join(parts), flush=True)
+
+    # ------------------------------------------------------------------ Runner protocol
+    def save(self, path: str | Path, infos: dict | None = None) -> None:
+        state = self.alg.save()
+        state["iter"] = self.current_learning_iteration
+        state["infos"] = infos
+        save_checkpoint(state, path)
+        self.logger.save_model(str(path), self.current_learning_iteration)
+
+    def load(self, path: str | Path, load_cfg: dict | None = None, strict: bool = True, map_location=None) -> dict:
+        state = load_checkpoint(path, map_location=map_location or self.device)
+        if self.alg.load(state, load_cfg, strict):
+            self.current_learning_iteration = state["iter"]
+        return state.get("infos")
+
+    def act(self, obs: TensorDict, deterministic: bool = True) -> torch.Tensor:
+        policy = self.alg.get_policy()
+        with torch.inference_mode():
+            return policy(obs.to(self.device), stochastic_output=not deterministic)
+
+    def export_onnx(self, path: str | Path, metadata: dict | None = None) -> Path:
+        policy = self.alg.get_policy()
+        module = policy.as_onnx(verbose=False)
+        meta = {**env_metadata(self.lm_env), **(metadata or {})}
+        path = export_onnx(module, policy.obs_dim, path, meta)
+        sample = torch.cat([self.env.get_observations()[g] for g in policy.obs_groups], dim=-1)[:64]
+        check_onnx_parity(module, path, sample)
+        return path

@@ -1,0 +1,30 @@
+# locomimic-train: `locomimic-train task=Cartpole agent=ppo env.num_envs=64 iterations=100`
+# Deeper env fields: `+env.rewards.alive.weight=2.0` (checked against the task's env config).
+defaults:
+  - agent: ppo
+  - logger: tensorboard
+  - _self_
+  - override hydra/job_logging: disabled
+  - override hydra/hydra_logging: disabled
+
+task: Cartpole
+device: auto          # auto | cpu | cuda | cuda:N
+seed: 0
+iterations: 100       # learning iterations of this invocation
+resume: false         # continue the latest run of task/agent (or run_dir) from its last checkpoint
+run_dir: null
+runs_root: runs
+export_onnx: true
+env:
+  num_envs: null      # null: the task's default
+  episode_length_s: null
+
+hydra:
+  output_subdir: null
+  run:
+    dir: .
+  sweep:
+    dir: multirun
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

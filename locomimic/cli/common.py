@@ -1,0 +1,164 @@
+"""What the train / play / export / eval commands share: config resolution, run folders, env and runner."""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as dt
+import hashlib
+import importlib
+from pathlib import Path
+from typing import Any
+
+import torch
+import yaml
+from omegaconf import DictConfig, OmegaConf
+
+from locomimic.registry import get_task
+
+
+class ConfigError(ValueError):
+    """A wrong key or value in the run configuration (reported before any work starts)."""
+
+
+def resolve_device(device: str) -> str:
+    if device == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise ConfigError(f"device={device!r}: CUDA is not available on this machine (use device=cpu)")
+    return device
+
+
+# ---------------------------------------------------------------------- overrides
+def parse_cli_overrides(overrides: list[str]) -> dict[str, Any]:
+    """``{"agent.algorithm.learning_rate": 3e-4, ...}`` from Hydra's override strings."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    out = {}
+    for o in OverridesParser.create().parse_overrides(overrides):
+        key = o.key_or_group.lstrip("+~")
+        if o.is_delete():
+            continue
+        out[key] = o.value()
+    return out
+
+
+def _set_path(obj: Any, path: list[str], value: Any, full: str) -> None:
+    head, rest = path[0], path[1:]
+    if isinstance(obj, dict):
+        if head not in obj:
+            raise ConfigError(f"env config: {full!r}: no key {head!r} (keys: {sorted(obj)})")
+        if not rest:
+            obj[head] = value
+        else:
+            _set_path(obj[head], rest, value, full)
+        return
+    if dataclasses.is_dataclass(obj):
+        names = [f.name for f in dataclasses.fields(obj)]
+        if head not in names:
+            raise ConfigError(f"env config: {full!r}: {type(obj).__name__} has no field {head!r} (fields: {names})")
+        if not rest:
+            current = getattr(obj, head)
+            if isinstance(current, tuple) and isinstance(value, list):
+                value = tuple(value)
+            if isinstance(current, (int, float)) and not isinstance(current, bool) and not isinstance(value, (int, float)):
+                raise ConfigError(f"env config: {full!r}: expected a number, got {value!r}")
+            setattr(obj, head, value)
+        else:
+            _set_path(getattr(obj, head), rest, value, full)
+        return
+    raise ConfigError(f"env config: {full!r}: cannot descend into {type(obj).__name__} at {head!r}")
+
+
+def apply_env_overrides(env_cfg: Any, overrides: dict[str, Any]) -> Any:
+    """Apply ``{"rewards.alive.weight": 2.0, "num_envs": 64}`` to an env config dataclass."""
+    for key, value in overrides.items():
+        if value is None:
+            continue
+        if key == "num_envs":
+            if not isinstance(value, int) or value < 1:
+                raise ConfigError(f"env.num_envs: expected a positive integer, got {value!r}")
+            env_cfg.scene.num_envs = value
+            continue
+        _set_path(env_cfg, key.split("."), value, key)
+    return env_cfg
+
+
+def env_cfg_to_dict(obj: Any) -> Any:
+    """A YAML-friendly view of an env config (functions and classes by qualified name)."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: env_cfg_to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, dict):
+        return {str(k): env_cfg_to_dict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [env_cfg_to_dict(v) for v in obj]
+    if callable(obj):
+        return f"{getattr(obj, '__module__', '?')}.{getattr(obj, '__qualname__', repr(obj))}"
+    if isinstance(obj, (int, float, str, bool)) or obj is None:
+        return obj
+    return repr(obj)
+
+
+# ---------------------------------------------------------------------- building
+def resolve_run_config(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = None) -> tuple[dict, Any]:
+    """Merge task defaults under the command line; returns (resolved dict, env config dataclass)."""
+    try:
+        spec = get_task(cfg.task)
+    except KeyError as e:
+        raise ConfigError(f"task={cfg.task!r}: {e.args[0]}") from None
+    parsed = parse_cli_overrides(cli_overrides)
+    agent = OmegaConf.to_container(cfg.agent, resolve=True)
+    runner = agent.get("runner")
+    task_agent = spec.agents.get(agent_choice) if agent_choice else None
+    if task_agent is None:
+        task_agent = spec.agents.get(runner)
+    if task_agent is not None:
+        agent = OmegaConf.to_container(OmegaConf.merge(agent, task_agent() if callable(task_agent) else task_agent))
+    for key, value in parsed.items():  # the command line wins over task defaults
+        if key.startswith("agent."):
+            node = OmegaConf.create(agent)
+            OmegaConf.update(node, key[len("agent."):], value, merge=True)
+            agent = OmegaConf.to_container(node)
+    env_cfg = spec.env_cfg()
+    env_over = {k[len("env."):]: v for k, v in parsed.items() if k.startswith("env.")}
+    for key, value in OmegaConf.to_container(cfg.env).items():
+        env_over.setdefault(key, value)
+    apply_env_overrides(env_cfg, env_over)
+    env_cfg.seed = int(cfg.seed)
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    resolved["agent"] = agent
+    resolved["agent_choice"] = agent_choice or runner
+    resolved["env_overrides"] = {k: v for k, v in env_over.items() if v is not None}
+    return resolved, env_cfg
+
+
+def config_hash(resolved: dict) -> str:
+    text = yaml.safe_dump({k: v for k, v in resolved.items() if k not in ("resume", "run_dir", "iterations")}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:8]
+
+
+def new_run_dir(resolved: dict) -> Path:
+    stamp = dt.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+    path = Path(resolved["runs_root"]) / resolved["task"] / resolved["agent"]["runner"] / f"{stamp}-{config_hash(resolved)}"
+    path.mkdir(parents=True, exist_ok=False)
+    return path
+
+
+def latest_run_dir(runs_root: str | Path, task: str, runner: str) -> Path | None:
+    root = Path(runs_root) / task / runner
+    runs = sorted(p for p in root.glob("*") if p.is_dir()) if root.is_dir() else []
+    return runs[-1] if runs else None
+
+
+def make_runner(env, agent_cfg: dict, log_dir, device: str, logger_cfg: dict):
+    runner = agent_cfg.get("runner")
+    try:
+        module = importlib.import_module(f"locomimic.agents.{runner}")
+    except ModuleNotFoundError:
+        raise ConfigError(f"agent.runner={runner!r}: no such runner (ppo, sac, tdmpc2)") from None
+    backend = logger_cfg.get("backend", "tensorboard") if log_dir is not None else "none"
+    if backend == "wandb" and logger_cfg.get("mode"):
+        import os
+
+        os.environ["WANDB_MODE"] = str(logger_cfg["mode"])
+    cfg = {k: v for k, v in agent_cfg.items()}
+    return module.make_runner(env, cfg, log_dir=log_dir, device=device, logger_backend=backend)

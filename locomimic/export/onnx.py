@@ -1,0 +1,111 @@
+"""Export ``obs -> actions`` modules to ONNX with deployment metadata, and check them with onnxruntime.
+
+Metadata values are stored as strings in the model's ``metadata_props`` (lists comma-separated,
+numbers with full precision), the convention mjlab / BeyondMimic deployment stacks read.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import onnx
+import torch
+from torch import nn
+
+
+def _format(value: Any) -> str:
+    if isinstance(value, (list, tuple)):
+        return ",".join(_format(v) for v in value)
+    if isinstance(value, float):
+        return repr(float(value))
+    if isinstance(value, torch.Tensor):
+        return _format(value.detach().cpu().flatten().tolist())
+    return str(value)
+
+
+def export_onnx(
+    module: nn.Module,
+    obs_dim: int,
+    path: str | Path,
+    metadata: dict[str, Any] | None = None,
+    opset: int = 18,
+    extra_inputs: dict[str, tuple[int, ...]] | None = None,
+) -> Path:
+    """Trace ``module`` (``obs [B, obs_dim] -> actions [B, A]``) to ``path``; returns the path.
+
+    ``extra_inputs`` names further inputs (e.g. ``{"time_step": (1,)}``) passed after ``obs``.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    module = copy.deepcopy(module).to("cpu").eval()
+    inputs = [torch.zeros(1, obs_dim)]
+    names = ["obs"]
+    for name, shape in (extra_inputs or {}).items():
+        inputs.append(torch.zeros(1, *shape))
+        names.append(name)
+    tmp = path.with_suffix(".tmp.onnx")
+    torch.onnx.export(
+        module,
+        tuple(inputs),
+        str(tmp),
+        input_names=names,
+        output_names=["actions"],
+        opset_version=opset,
+        dynamic_axes={n: {0: "batch"} for n in names + ["actions"]},
+        dynamo=False,
+    )
+    model = onnx.load(str(tmp))
+    for key, value in (metadata or {}).items():
+        entry = model.metadata_props.add()
+        entry.key, entry.value = key, _format(value)
+    onnx.checker.check_model(model)
+    onnx.save(model, str(tmp))
+    tmp.replace(path)
+    return path
+
+
+def read_metadata(path: str | Path) -> dict[str, str]:
+    return {p.key: p.value for p in onnx.load(str(path)).metadata_props}
+
+
+def check_onnx_parity(module: nn.Module, path: str | Path, obs: torch.Tensor, atol: float = 1e-5) -> float:
+    """Max abs difference between torch and onnxruntime actions on ``obs``; raises if above ``atol``."""
+    import onnxruntime as ort
+
+    module = copy.deepcopy(module).to("cpu").eval()
+    obs = obs.detach().cpu().float()
+    with torch.no_grad():
+        expected = module(obs).numpy()
+    session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    got = session.run(["actions"], {"obs": obs.numpy()})[0]
+    err = float(np.abs(got - expected).max())
+    if err > atol:
+        raise AssertionError(f"ONNX export {path}: onnxruntime differs from torch by {err:.3g} (> {atol})")
+    return err
+
+
+def env_metadata(env) -> dict[str, Any]:
+    """Deployment metadata of an env: joint names, gains, default pose, action scale, observation names."""
+    from locomimic.managers import JointPositionAction
+
+    meta: dict[str, Any] = {}
+    obs_mgr = env.observation_manager
+    meta["observation_names"] = obs_mgr.term_names.get("policy", [])
+    meta["observation_dims"] = [obs_mgr.term_dims["policy"][n] for n in meta["observation_names"]]
+    for name in env.action_manager.term_names:
+        term = env.action_manager.get_term(name)
+        if isinstance(term, JointPositionAction):
+            model = env.scene.mj_model
+            ids = term.ctrl_ids.tolist()
+            meta["joint_names"] = term.joint_names
+            meta["joint_stiffness"] = [float(model.actuator_gainprm[i, 0]) for i in ids]
+            meta["joint_damping"] = [float(-model.actuator_biasprm[i, 2]) for i in ids]
+            meta["default_joint_pos"] = term.offset[0]
+            meta["action_scale"] = term.scale
+    meta["action_names"] = meta.get("joint_names", [f"action_{i}" for i in range(env.num_actions)])
+    meta["command_names"] = env.command_manager.term_names
+    meta["step_dt"] = float(env.step_dt)
+    return meta

@@ -1,0 +1,190 @@
+"""Render a G1 motion clip offscreen to an MP4 or to PNG frames, with an optional translucent ghost.
+
+MuJoCo picks its OpenGL backend when it is first imported, from ``MUJOCO_GL``. When that variable
+is unset (the usual case on a headless machine, where the default GLFW needs a display),
+:func:`gl_backend` probes EGL, then OSMesa, each in a short-lived subprocess, and switches this
+process's rendering to the first that makes a context.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import os
+import subprocess
+import sys
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from locomimic.motions.formats import MotionClip, load_npz
+from locomimic.robots.unitree_g1 import JOINT_NAMES, ROOT_BODY_NAME, g1_scene_spec, g1_spec
+
+HEADLESS_BACKENDS = ("egl", "osmesa")
+GHOST_RGBA = (0.35, 0.65, 1.0, 0.35)
+GHOST_PREFIX = "ghost/"
+CAMERA_DISTANCE = 2.8
+CAMERA_AZIMUTH = 135.0
+"""Degrees about world z; the walk goes along +x, so this views it from the front left."""
+CAMERA_ELEVATION = -15.0
+CAMERA_SMOOTHING_S = 0.5
+"""The camera follows the pelvis averaged over this window, so the sway does not shake the view."""
+
+_PROBE = (
+    "import mujoco; r = mujoco.Renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 8, 8); "
+    "r.render(); r.close()"
+)
+
+
+@functools.cache
+def gl_backend() -> str:
+    """The OpenGL backend for offscreen rendering: ``MUJOCO_GL`` if set, else the first of egl, osmesa that works.
+
+    Raises ``RuntimeError`` naming what was tried when none works (on Debian, ``libegl1`` or
+    ``libosmesa6`` provides one).
+    """
+    requested = os.environ.get("MUJOCO_GL", "").strip().lower()
+    if requested:
+        return requested  # MuJoCo already chose it at import
+    failures = []
+    for name in HEADLESS_BACKENDS:
+        probe = subprocess.run(
+            [sys.executable, "-c", _PROBE], env={**os.environ, "MUJOCO_GL": name},
+            capture_output=True, text=True, timeout=120,
+        )
+        if probe.returncode == 0:
+            gl_context = importlib.import_module("mujoco.rendering.classic.gl_context")
+            gl_context.GLContext = importlib.import_module(f"mujoco.{name}").GLContext
+            os.environ["MUJOCO_GL"] = name  # child processes start on the same backend
+            return name
+        last_line = (probe.stderr.strip().splitlines() or ["no output"])[-1]
+        failures.append(f"{name}: {last_line}")
+    raise RuntimeError("no offscreen OpenGL backend works (MUJOCO_GL unset): " + "; ".join(failures))
+
+
+def _render_model(width: int, height: int, with_ghost: bool) -> mujoco.MjModel:
+    spec = g1_scene_spec(with_actuators=False)
+    spec.visual.global_.offwidth = max(width, spec.visual.global_.offwidth)
+    spec.visual.global_.offheight = max(height, spec.visual.global_.offheight)
+    if with_ghost:
+        ghost = g1_spec(with_actuators=False)
+        for geom in ghost.geoms:
+            geom.material = ""
+            geom.rgba = GHOST_RGBA
+            geom.contype = geom.conaffinity = 0
+        spec.attach(ghost, prefix=GHOST_PREFIX, frame=spec.worldbody.add_frame())
+    return spec.compile()
+
+
+def _fill_qpos(qpos: np.ndarray, model: mujoco.MjModel, clip: MotionClip, prefix: str = "") -> None:
+    """Write the clip's root and joints into ``qpos [T, nq]`` for the robot named with ``prefix``.
+
+    A clip shorter than ``T`` holds its last frame.
+    """
+    t = np.minimum(np.arange(len(qpos)), clip.num_frames - 1)
+    joint_names = clip.joint_names or list(JOINT_NAMES)  # a file without names is in G1 order
+    root = clip.body_names.index(ROOT_BODY_NAME) if clip.body_names else 0
+    free = model.joint(f"{prefix}floating_base_joint").qposadr[0]
+    qpos[:, free: free + 3] = clip.body_pos_w[t, root]
+    qpos[:, free + 3: free + 7] = clip.body_quat_w[t, root]
+    for j, name in enumerate(joint_names):
+        qpos[:, model.joint(prefix + name).qposadr[0]] = clip.joint_pos[t, j]
+
+
+def _frame_indices(clip: MotionClip, fps: float, frames: Sequence[int] | None) -> np.ndarray:
+    if frames is not None:
+        return np.asarray(frames, dtype=np.int64)
+    times = np.arange(0.0, clip.duration + 1e-9, 1.0 / fps)
+    return np.minimum(np.round(times * clip.fps).astype(np.int64), clip.num_frames - 1)
+
+
+def _as_clip(clip_or_path: MotionClip | str | Path) -> MotionClip:
+    return clip_or_path if isinstance(clip_or_path, MotionClip) else load_npz(clip_or_path)
+
+
+def render_clip(
+    clip_or_path: MotionClip | str | Path,
+    out_path: str | Path,
+    width: int = 640,
+    height: int = 480,
+    fps: float | None = None,
+    ghost: MotionClip | str | Path | None = None,
+    frames: Sequence[int] | None = None,
+) -> Path:
+    """Render a G1 clip with a camera following the pelvis; returns what was written.
+
+    ``out_path`` ending in ``/`` writes ``frame_00000.png, ...`` into that folder; ending in ``.png``
+    writes that one file for a single frame, else ``<stem>_00000.png, ...`` beside it; any other
+    name (``.mp4``, ``.gif``) is a video through ``imageio`` (with ``imageio-ffmpeg`` for MP4).
+    Without ``imageio`` the frames go to PNG files in a folder named like the video, with a warning.
+    ``fps`` (default: the clip's) resamples by picking the nearest clip frame; ``frames`` picks clip
+    frame indices directly. ``ghost`` draws a second clip as a translucent blue robot (e.g. the
+    reference next to a policy's rollout); it is indexed by the same frames.
+    """
+    clip = _as_clip(clip_or_path)
+    ghost_clip = None if ghost is None else _as_clip(ghost)
+    fps = float(fps or clip.fps)
+    indices = _frame_indices(clip, fps, frames)
+    if len(indices) == 0 or indices.min() < 0 or indices.max() >= clip.num_frames:
+        raise ValueError(f"render_clip: frames must index the clip's {clip.num_frames} frames, got {indices.tolist()}")
+
+    gl_backend()
+    model = _render_model(width, height, ghost_clip is not None)
+    data = mujoco.MjData(model)
+    qpos = np.repeat(model.qpos0[None], clip.num_frames, 0)  # [T, nq]
+    _fill_qpos(qpos, model, clip)
+    if ghost_clip is not None:
+        _fill_qpos(qpos, model, ghost_clip, GHOST_PREFIX)
+
+    root = clip.body_names.index(ROOT_BODY_NAME) if clip.body_names else 0
+    window = max(1, int(round(CAMERA_SMOOTHING_S * clip.fps)))
+    kernel = np.ones(window) / window
+    padded = np.pad(clip.body_pos_w[:, root], ((window // 2, window - 1 - window // 2), (0, 0)), mode="edge")
+    lookat = np.stack([np.convolve(padded[:, k], kernel, mode="valid") for k in range(3)], axis=-1)  # [T, 3]
+
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+    camera.distance, camera.azimuth, camera.elevation = CAMERA_DISTANCE, CAMERA_AZIMUTH, CAMERA_ELEVATION
+    images = []
+    with mujoco.Renderer(model, height, width) as renderer:
+        for i in indices:
+            data.qpos[:] = qpos[i]
+            mujoco.mj_kinematics(model, data)
+            camera.lookat[:] = lookat[i]
+            renderer.update_scene(data, camera)
+            images.append(renderer.render().copy())
+    return _write(images, Path(out_path), str(out_path).endswith(("/", os.sep)), fps)
+
+
+def _write_pngs(images: list[np.ndarray], folder: Path, stem: str) -> Path:
+    from PIL import Image
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for k, image in enumerate(images):
+        Image.fromarray(image).save(folder / f"{stem}_{k:05d}.png")
+    return folder
+
+
+def _write(images: list[np.ndarray], out: Path, is_folder: bool, fps: float) -> Path:
+    if is_folder:
+        return _write_pngs(images, out, "frame")
+    if out.suffix.lower() == ".png":
+        if len(images) == 1:
+            from PIL import Image
+
+            out.parent.mkdir(parents=True, exist_ok=True)
+            Image.fromarray(images[0]).save(out)
+            return out
+        return _write_pngs(images, out.parent, out.stem)
+    try:
+        import imageio.v2 as imageio
+    except ImportError:
+        folder = out.with_suffix("")
+        warnings.warn(f"render_clip: imageio is not installed; wrote PNG frames to {folder}/ instead of {out}")
+        return _write_pngs(images, folder, "frame")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    imageio.mimsave(out, images, fps=fps)
+    return out
