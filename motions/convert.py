@@ -16,6 +16,7 @@ import torch
 from tqdm import tqdm
 
 from locomimic.motions.formats import MotionClip, MotionFormatError, load_csv, save_npz
+from locomimic.robots.unitree_g1 import JOINT_NAMES, g1_model
 from locomimic.utils.math import quat_box_minus, slerp
 
 
@@ -144,8 +145,6 @@ def convert_csv(in_path: str | Path, out_path: str | Path, input_fps: float = 30
     The CSV's 29 joint columns follow the G1 joint order (``locomimic.robots.unitree_g1.JOINT_NAMES``);
     ``model`` defaults to the project's G1 and may be any model that has those joints and a free root.
     """
-    from locomimic.robots.unitree_g1 import JOINT_NAMES, g1_model  # the robot package is only needed here
-
     root_pos, root_quat, joint_pos = load_csv(in_path)
     root_pos, root_quat, joint_pos = resample(root_pos, root_quat, joint_pos, input_fps, output_fps)
     model = model if model is not None else g1_model(with_actuators=False)

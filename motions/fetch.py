@@ -61,6 +61,7 @@ def _download_csv(url: str, path: Path, timeout_s: float) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
     try:
+        os.fchmod(fd, 0o644)  # mkstemp makes it private; the cache is data to share
         with os.fdopen(fd, "wb") as f:
             try:
                 with urllib.request.urlopen(url, timeout=timeout_s) as response:

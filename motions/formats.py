@@ -88,6 +88,7 @@ def save_npz(clip: MotionClip, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, 0o644)  # mkstemp makes it private; a clip is data to share
         with os.fdopen(fd, "wb") as f:  # a file object: np.savez would otherwise append ".npz" to the name
             np.savez(f, **arrays)
         os.replace(tmp, path)

@@ -39,29 +39,36 @@ _PROBE = (
 )
 
 
+def _probe(backend: str) -> str | None:
+    """None when a fresh process renders with ``backend``, else the last line of its error."""
+    probe = subprocess.run(
+        [sys.executable, "-c", _PROBE], env={**os.environ, "MUJOCO_GL": backend},
+        capture_output=True, text=True, timeout=120,
+    )
+    return None if probe.returncode == 0 else (probe.stderr.strip().splitlines() or ["no output"])[-1]
+
+
 @functools.cache
 def gl_backend() -> str:
     """The OpenGL backend for offscreen rendering: ``MUJOCO_GL`` if set, else the first of egl, osmesa that works.
 
-    Raises ``RuntimeError`` naming what was tried when none works (on Debian, ``libegl1`` or
-    ``libosmesa6`` provides one).
+    Raises ``RuntimeError`` naming what was tried when none works (on Debian, ``libegl1`` provides EGL).
     """
     requested = os.environ.get("MUJOCO_GL", "").strip().lower()
-    if requested:
-        return requested  # MuJoCo already chose it at import
+    if requested:  # MuJoCo already chose it at import; only check that it works
+        error = _probe(requested)
+        if error is not None:
+            raise RuntimeError(f"offscreen rendering with MUJOCO_GL={requested} fails: {error}")
+        return requested
     failures = []
     for name in HEADLESS_BACKENDS:
-        probe = subprocess.run(
-            [sys.executable, "-c", _PROBE], env={**os.environ, "MUJOCO_GL": name},
-            capture_output=True, text=True, timeout=120,
-        )
-        if probe.returncode == 0:
+        error = _probe(name)
+        if error is None:
             gl_context = importlib.import_module("mujoco.rendering.classic.gl_context")
             gl_context.GLContext = importlib.import_module(f"mujoco.{name}").GLContext
             os.environ["MUJOCO_GL"] = name  # child processes start on the same backend
             return name
-        last_line = (probe.stderr.strip().splitlines() or ["no output"])[-1]
-        failures.append(f"{name}: {last_line}")
+        failures.append(f"{name}: {error}")
     raise RuntimeError("no offscreen OpenGL backend works (MUJOCO_GL unset): " + "; ".join(failures))
 
 

@@ -104,7 +104,8 @@ def test_missing_requested_name_fails_naming_it(tmp_path):
 
 def test_file_without_names(tmp_path):
     clip = random_clip()
-    path = write_arrays(tmp_path / "bare.npz", clip, joint_names=None, body_names=None)
+    # a bare BeyondMimic file: no names, fps an integer array
+    path = write_arrays(tmp_path / "bare.npz", clip, joint_names=None, body_names=None, fps=np.array([50]))
     with pytest.warns(UserWarning, match="no joint_names stored"):
         loaded = load_npz(path, joint_names=clip.joint_names)
     assert loaded.joint_names == clip.joint_names and loaded.body_names == []

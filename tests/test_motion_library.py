@@ -13,11 +13,6 @@ from locomimic.utils.math import quat_error_magnitude
 FIELDS = ("joint_pos", "joint_vel", "body_pos_w", "body_quat_w", "body_lin_vel_w", "body_ang_vel_w")
 
 
-@pytest.fixture
-def device() -> str:
-    return "cuda" if torch.cuda.is_available() else "cpu"
-
-
 def ramp_clip(num_frames: int, fps: float, offset: float = 0.0) -> MotionClip:
     """Arrays linear in the frame index (so interpolation is exact); body 1 yaws 0.1 rad a frame."""
     k = np.arange(num_frames, dtype=np.float32)
@@ -139,3 +134,21 @@ def test_mismatched_clips_fail():
         MotionLibrary([ramp_clip(3, 10.0), other])
     with pytest.raises(MotionFormatError, match="at least one clip"):
         MotionLibrary([])
+
+
+@pytest.mark.gpu
+def test_gpu_lookup_matches_cpu_without_host_syncs(clips, gpu_device):
+    cpu, gpu = MotionLibrary(clips, device="cpu"), MotionLibrary(clips, device=gpu_device)
+    ids = torch.tensor([0, 1, 2, 1, 0])
+    times = torch.tensor([0.15, 0.07, 0.5, 0.0, 0.4])
+    ids_gpu, times_gpu = ids.to(gpu_device), times.to(gpu_device)
+    torch.cuda.synchronize()
+    torch.cuda.set_sync_debug_mode("error")  # any device-to-host copy inside the lookups raises
+    try:
+        state = gpu.state_at(ids_gpu, times_gpu)
+        gpu.state_at_frame(ids_gpu, ids_gpu)
+        gpu.sample_times(gpu.sample_clips(5))
+    finally:
+        torch.cuda.set_sync_debug_mode("default")
+    for got, want in zip(state, cpu.state_at(ids, times)):
+        torch.testing.assert_close(got.cpu(), want)

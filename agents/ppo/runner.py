@@ -72,6 +72,7 @@ class PpoRunner(OnPolicyRunner):
                 alg.compute_returns(obs)
             loss_dict = alg.update()
             learn_time = time.time() - t1
+            self.last_timing = {"collect_s": collect_time, "learn_s": learn_time}
             self.current_learning_iteration = it + 1
             with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl's multi-line report -> TensorBoard only
                 self.logger.log(

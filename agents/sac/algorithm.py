@@ -165,21 +165,22 @@ class Sac(nn.Module):
         if self.cfg.max_grad_norm is not None:
             nn.utils.clip_grad_norm_(module.parameters(), self.cfg.max_grad_norm)
 
-    def update_critic(self, batch: Transition, generator: torch.Generator | None = None) -> dict[str, torch.Tensor]:
+    @torch.no_grad()
+    def td_target(self, batch: Transition, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Soft TD target of ``batch``: values ``[B]``, or atom probabilities ``[B, K]`` if distributional."""
         cfg = self.cfg
         alpha = self.log_alpha.detach().exp()
-        critic_obs = self.critic_obs(batch.obs)
-        with torch.no_grad():
-            next_action, next_log_prob = self.actor.sample(self.actor_obs(batch.next_obs), generator)
-            next_critic_obs = self.critic_obs(batch.next_obs)
-            target_args = (next_log_prob, batch.terminated, alpha, cfg.gamma, cfg.mean_q)
-            if cfg.distributional:
-                next_logits = self.critic_target(next_critic_obs, next_action)
-                target = categorical_target(batch.reward, next_logits, self.critic.atoms, *target_args)
-            else:
-                next_q = self.critic_target.q(next_critic_obs, next_action)
-                target = critic_target(batch.reward, next_q, *target_args)
+        next_action, next_log_prob = self.actor.sample(self.actor_obs(batch.next_obs), generator)
+        next_critic_obs = self.critic_obs(batch.next_obs)
+        args = (next_log_prob, batch.terminated, alpha, cfg.gamma, cfg.mean_q)
+        if cfg.distributional:
+            return categorical_target(batch.reward, self.critic_target(next_critic_obs, next_action), self.critic.atoms, *args)
+        return critic_target(batch.reward, self.critic_target.q(next_critic_obs, next_action), *args)
 
+    def update_critic(self, batch: Transition, generator: torch.Generator | None = None) -> dict[str, torch.Tensor]:
+        cfg = self.cfg
+        target = self.td_target(batch, generator)
+        critic_obs = self.critic_obs(batch.obs)
         out = self.critic(critic_obs, batch.action)  # [E, B, 1] or [E, B, K]
         if cfg.distributional:
             loss = -(target * out.log_softmax(-1)).sum(-1).mean(-1).sum()

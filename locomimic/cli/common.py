@@ -162,3 +162,32 @@ def make_runner(env, agent_cfg: dict, log_dir, device: str, logger_cfg: dict):
         os.environ["WANDB_MODE"] = str(logger_cfg["mode"])
     cfg = {k: v for k, v in agent_cfg.items()}
     return module.make_runner(env, cfg, log_dir=log_dir, device=device, logger_backend=backend)
+
+
+def load_run(run_dir: str | Path, device: str = "auto", num_envs: int | None = None, checkpoint: str | None = None,
+             env_overrides: dict | None = None):
+    """Rebuild the env and runner of a finished run and load its checkpoint: ``(env, runner, resolved)``."""
+    from locomimic.envs import ManagerBasedRlEnv
+    from locomimic.rl import latest_checkpoint
+
+    run_dir = Path(run_dir)
+    cfg_path = run_dir / "config.yaml"
+    if not cfg_path.is_file():
+        raise ConfigError(f"run_dir={str(run_dir)!r}: no config.yaml (is this a locomimic run folder?)")
+    resolved = yaml.safe_load(cfg_path.read_text())
+    spec = get_task(resolved["task"])
+    env_cfg = spec.env_cfg()
+    over = dict(resolved.get("env_overrides", {}))
+    over.update(env_overrides or {})
+    if num_envs is not None:
+        over["num_envs"] = num_envs
+    apply_env_overrides(env_cfg, over)
+    env_cfg.seed = int(resolved.get("seed", 0))
+    device = resolve_device(device)
+    ckpt = Path(checkpoint) if checkpoint else latest_checkpoint(run_dir)
+    if ckpt is None or not ckpt.is_file():
+        raise ConfigError(f"run_dir={str(run_dir)!r}: no checkpoint model_<iteration>.pt found")
+    env = ManagerBasedRlEnv(env_cfg, device=device)
+    runner = make_runner(env, resolved["agent"], None, device, {"backend": "none"})
+    runner.load(ckpt)
+    return env, runner, resolved

@@ -18,16 +18,14 @@ class Entity:
         self.name = name
         self.cfg = cfg
         prefix = f"{name}/"
-        strip = lambda s: s[len(prefix):]  # noqa: E731
+        strip = lambda s: s.removeprefix(prefix)  # noqa: E731
         self.body_ids = [i for i in range(model.nbody) if model.body(i).name.startswith(prefix)]
         self.body_names = [strip(model.body(i).name) for i in self.body_ids]
         if not self.body_ids:
             raise ValueError(f"entity {name!r} has no bodies")
         self.root_body_id = self.body_ids[0]
-        joints = [
-            j for j in range(model.njnt)
-            if model.joint(j).name.startswith(prefix) and int(model.jnt_bodyid[j]) in set(self.body_ids)
-        ]
+        bodies = set(self.body_ids)
+        joints = [j for j in range(model.njnt) if int(model.jnt_bodyid[j]) in bodies]
         free = [j for j in joints if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE)]
         self.is_floating = bool(free)
         if self.is_floating:
@@ -43,9 +41,9 @@ class Entity:
         # joint index (within this entity) driven by each actuator
         joint_index = {jid: k for k, jid in enumerate(self.joint_model_ids)}
         self.actuator_joint_ids = [joint_index[int(model.actuator_trnid[a, 0])] for a in self.actuator_ids]
-        self.site_ids = [i for i in range(model.nsite) if model.site(i).name.startswith(prefix)]
+        self.site_ids = [i for i in range(model.nsite) if int(model.site_bodyid[i]) in bodies]
         self.site_names = [strip(model.site(i).name) for i in self.site_ids]
-        self.geom_ids = [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in set(self.body_ids)]
+        self.geom_ids = [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in bodies]
         self.body_mass = [float(model.body_mass[i]) for i in self.body_ids]
 
         owner = f"entity {name!r}"

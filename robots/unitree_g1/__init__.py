@@ -166,7 +166,7 @@ def g1_scene_spec(with_actuators: bool = True) -> mujoco.MjSpec:
         name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
         width=512, height=512, rgb1=[0.46, 0.50, 0.54], rgb2=[0.36, 0.40, 0.44],
     )
-    floor_mat = spec.add_material(name="floor", texrepeat=[2.0, 2.0], texuniform=True, reflectance=0.05)
+    floor_mat = spec.add_material(name="floor", texrepeat=[2.0, 2.0], texuniform=True)
     floor_mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
     spec.add_texture(
         name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,

@@ -1,0 +1,15 @@
+# locomimic-play run_dir=runs/<task>/<agent>/<run> [num_envs=4] [steps=500] [video=play.mp4]
+run_dir: ???
+checkpoint: null
+num_envs: 4
+steps: 500
+seed: 0
+device: auto
+video: null           # an .mp4 path: render env 0 offscreen
+defaults:
+  - _self_
+  - override hydra/job_logging: disabled
+  - override hydra/hydra_logging: disabled
+hydra:
+  output_subdir: null
+  run: {dir: .}

@@ -1,0 +1,177 @@
+"""``locomimic-bench {sim,env,ppo}``: throughput tables (and JSON) measured on this machine.
+
+Warm-up (compilation, graph capture) is excluded; each figure is the median of ``--repeats``
+timed blocks with its spread (min-max); the device and library versions are printed with it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+
+def _sync(device) -> None:
+    import torch
+    import warp as wp
+
+    if str(device).startswith("cuda"):
+        torch.cuda.synchronize()
+    wp.synchronize()
+
+
+def _environment(device) -> dict:
+    import mujoco
+    import mujoco_warp
+    import torch
+    import warp as wp
+
+    card = torch.cuda.get_device_name(0) if str(device).startswith("cuda") else platform.processor() or platform.machine()
+    return {
+        "device": str(device),
+        "card": card,
+        "torch": torch.__version__,
+        "mujoco": mujoco.__version__,
+        "mujoco_warp": getattr(mujoco_warp, "__version__", "4.0.0"),
+        "warp": wp.__version__,
+    }
+
+
+def _time_blocks(fn, steps: int, repeats: int, device) -> list[float]:
+    """Seconds per call of ``fn`` in each of ``repeats`` blocks of ``steps`` calls."""
+    out = []
+    for _ in range(repeats):
+        _sync(device)
+        t = time.perf_counter()
+        for _ in range(steps):
+            fn()
+        _sync(device)
+        out.append((time.perf_counter() - t) / steps)
+    return out
+
+
+def _summary(per_call: list[float], items: int) -> dict:
+    rates = sorted(items / s for s in per_call)
+    return {"median": statistics.median(rates), "min": rates[0], "max": rates[-1]}
+
+
+def _make_env(task: str, num_envs: int, device: str):
+    import locomimic
+
+    return locomimic.make(task, num_envs=num_envs, device=device)
+
+
+def bench_sim(args) -> dict:
+    """Raw physics steps/s (worlds x steps per second) of a task's model or an MJCF file."""
+    import mujoco
+
+    from locomimic.sim import Simulation, SimulationCfg
+
+    if args.model.endswith(".xml"):
+        model = mujoco.MjModel.from_xml_path(args.model)
+        sim = Simulation(model, args.num_envs, args.device, SimulationCfg(timestep=model.opt.timestep))
+    else:
+        sim = _make_env(args.model, args.num_envs, args.device).sim
+    sim.step(1)  # compile + capture
+    per = _time_blocks(lambda: sim.step(1), args.steps, args.repeats, sim.device)
+    return {"physics_steps_per_s": _summary(per, args.num_envs)}
+
+
+def bench_env(args) -> dict:
+    """Env steps/s of a registered task with all managers and random actions; share outside physics."""
+    import torch
+
+    env = _make_env(args.model, args.num_envs, args.device)
+    env.reset()
+    action = torch.zeros(env.num_envs, env.num_actions, device=env.device)
+
+    def env_step():
+        action.normal_(0.0, 0.5)
+        env.step(action)
+
+    def physics():
+        env.sim.step(env.cfg.decimation)
+
+    for _ in range(3):
+        env_step()
+        physics()
+    env_per = _time_blocks(env_step, args.steps, args.repeats, env.device)
+    phys_per = _time_blocks(physics, args.steps, args.repeats, env.device)
+    env_med, phys_med = statistics.median(env_per), statistics.median(phys_per)
+    out = {
+        "env_steps_per_s": _summary(env_per, env.num_envs),
+        "physics_only_env_steps_per_s": _summary(phys_per, env.num_envs),
+        "outside_physics_share": max(0.0, 1.0 - phys_med / env_med),
+    }
+    if str(env.device).startswith("cuda"):
+        out["peak_gpu_memory_gb"] = torch.cuda.max_memory_allocated() / 2**30
+    return out
+
+
+def bench_ppo(args) -> dict:
+    """Seconds per PPO iteration split into collection and learning."""
+    import copy
+
+    from locomimic.agents.ppo import PpoRunner
+    from locomimic.registry import get_task
+    from omegaconf import OmegaConf
+    from locomimic.conf import CONF_DIR
+
+    env = _make_env(args.model, args.num_envs, args.device)
+    base = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "agent" / "ppo.yaml"))
+    task_over = get_task(args.model).agents.get("ppo")
+    cfg = OmegaConf.to_container(OmegaConf.merge(base, task_over() if task_over else {}))
+    runner = PpoRunner(env, copy.deepcopy(cfg), log_dir=None, device=str(env.device))
+    runner.learn(1)  # warm-up
+    collect, learn = [], []
+    for _ in range(args.repeats):
+        runner.learn(1)
+        collect.append(runner.last_timing["collect_s"])
+        learn.append(runner.last_timing["learn_s"])
+    return {
+        "collect_s": statistics.median(collect),
+        "learn_s": statistics.median(learn),
+        "iteration_s": statistics.median([c + l for c, l in zip(collect, learn)]),
+    }
+
+
+BENCHES = {"sim": bench_sim, "env": bench_env, "ppo": bench_ppo}
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(prog="locomimic-bench", description=__doc__.splitlines()[0])
+    p.add_argument("bench", choices=sorted(BENCHES))
+    p.add_argument("--model", "--task", dest="model", default="Cartpole", help="registered task or MJCF path")
+    p.add_argument("--num-envs", type=int, default=1024)
+    p.add_argument("--device", default="auto")
+    p.add_argument("--steps", type=int, default=100, help="timed calls per repeat")
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--json", type=Path, default=None, help="also write the result here")
+    args = p.parse_args(argv)
+    from locomimic.cli.common import ConfigError, resolve_device
+
+    try:
+        args.device = resolve_device(args.device)
+        result = BENCHES[args.bench](args)
+    except (ConfigError, KeyError, ValueError) as e:
+        print(f"locomimic-bench: error: {e}", file=sys.stderr)
+        sys.exit(2)
+    record = {"bench": args.bench, "model": args.model, "num_envs": args.num_envs, **_environment(args.device), **result}
+    print(f"locomimic-bench {args.bench} | {args.model} | {args.num_envs} envs | {record['card']} ({record['device']})")
+    for key, value in result.items():
+        if isinstance(value, dict):
+            print(f"  {key:<32} median {value['median']:>14,.0f}   spread {value['min']:,.0f} - {value['max']:,.0f}")
+        else:
+            print(f"  {key:<32} {value:.4g}")
+    print(f"  torch {record['torch']} | mujoco {record['mujoco']} | mujoco_warp {record['mujoco_warp']} | warp {record['warp']}")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(record, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,29 @@
+"""``locomimic-export run_dir=RUN``: the run's policy to ONNX (normalizer inside, metadata, parity-checked)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig
+
+from locomimic.conf import CONF_DIR
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="export", version_base=None)
+def _main(cfg: DictConfig) -> None:
+    from locomimic.cli.common import ConfigError, load_run
+
+    try:
+        env, runner, _ = load_run(cfg.run_dir, device=cfg.device, num_envs=64, checkpoint=cfg.checkpoint)
+    except ConfigError as e:
+        print(f"locomimic-export: error: {e}", file=sys.stderr)
+        sys.exit(2)
+    out = Path(cfg.output) if cfg.output else Path(cfg.run_dir) / "policy.onnx"
+    path = runner.export_onnx(out)
+    print(f"exported {path} (onnxruntime matches torch within 1e-5)")
+
+
+def main() -> None:
+    _main()

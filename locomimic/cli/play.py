@@ -1,0 +1,50 @@
+"""``locomimic-play run_dir=RUN``: roll out a trained policy (deterministic), optionally to a video."""
+
+from __future__ import annotations
+
+import sys
+
+import hydra
+import torch
+from omegaconf import DictConfig
+
+from locomimic.conf import CONF_DIR
+
+
+def rollout(env, runner, steps: int, video: str | None = None) -> dict[str, float]:
+    from locomimic.rl import EpisodeStats
+
+    env.eval_mode()
+    obs, _ = env.reset()
+    stats = EpisodeStats(env.num_envs, env.device)
+    frames = []
+    renderer = None
+    if video:
+        from locomimic.envs.render import EnvRenderer
+
+        renderer = EnvRenderer(env)
+    for _ in range(steps):
+        obs, reward, terminated, truncated, _ = env.step(runner.act(obs, deterministic=True))
+        stats.update(reward, terminated | truncated)
+        if renderer is not None:
+            frames.append(renderer.render(world=0))
+    if renderer is not None:
+        renderer.write(frames, video, fps=round(1.0 / env.step_dt))
+    return stats.pop()
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="play", version_base=None)
+def _main(cfg: DictConfig) -> None:
+    from locomimic.cli.common import ConfigError, load_run
+
+    try:
+        env, runner, _ = load_run(cfg.run_dir, device=cfg.device, num_envs=cfg.num_envs, checkpoint=cfg.checkpoint)
+    except ConfigError as e:
+        print(f"locomimic-play: error: {e}", file=sys.stderr)
+        sys.exit(2)
+    torch.manual_seed(cfg.seed)
+    print(rollout(env, runner, cfg.steps, cfg.video))
+
+
+def main() -> None:
+    _main()

@@ -1,0 +1,57 @@
+"""Offscreen rendering of one world of a batched env (for play videos and debugging)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+
+def ensure_gl_backend() -> str:
+    """Pick an offscreen GL backend: ``MUJOCO_GL`` if set, else EGL (GPU machines), else OSMesa."""
+    if "MUJOCO_GL" not in os.environ:
+        try:
+            import torch
+
+            os.environ["MUJOCO_GL"] = "egl" if torch.cuda.is_available() else "osmesa"
+        except ImportError:
+            os.environ["MUJOCO_GL"] = "osmesa"
+    return os.environ["MUJOCO_GL"]
+
+
+class EnvRenderer:
+    def __init__(self, env, width: int = 640, height: int = 480, track_body: str | None = None):
+        ensure_gl_backend()
+        self.env = env
+        self.model = env.scene.mj_model
+        self.data = mujoco.MjData(self.model)
+        self.renderer = mujoco.Renderer(self.model, height=height, width=width)
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        robot = next(iter(env.scene.entities.values()))
+        self.camera.trackbodyid = robot.root_body_id if track_body is None else self.model.body(track_body).id
+        self.camera.distance, self.camera.elevation, self.camera.azimuth = 3.0, -15.0, 90.0
+
+    def render(self, world: int = 0) -> np.ndarray:
+        d = self.env.sim.data
+        self.data.qpos[:] = d.qpos[world].detach().cpu().numpy()
+        self.data.qvel[:] = d.qvel[world].detach().cpu().numpy()
+        mujoco.mj_forward(self.model, self.data)
+        self.renderer.update_scene(self.data, self.camera)
+        return self.renderer.render().copy()
+
+    @staticmethod
+    def write(frames: list[np.ndarray], path: str | Path, fps: int = 50) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        import imageio.v2 as imageio
+
+        if path.suffix == ".mp4":
+            imageio.mimwrite(path, frames, fps=fps, macro_block_size=1)
+        else:
+            path.mkdir(exist_ok=True)
+            for i, frame in enumerate(frames):
+                imageio.imwrite(path / f"frame_{i:05d}.png", frame)
+        return path
