@@ -28,7 +28,7 @@ GHOST_RGBA = (0.35, 0.65, 1.0, 0.35)
 GHOST_PREFIX = "ghost/"
 CAMERA_DISTANCE = 2.8
 CAMERA_AZIMUTH = 135.0
-"""Degrees about world z; the walk goes along +x, so this views it from the front left."""
+"""Degrees about world z; the walk goes along +x, so this looks on from ahead and to the robot's right."""
 CAMERA_ELEVATION = -15.0
 CAMERA_SMOOTHING_S = 0.5
 """The camera follows the pelvis averaged over this window, so the sway does not shake the view."""
@@ -93,12 +93,25 @@ def _fill_qpos(qpos: np.ndarray, model: mujoco.MjModel, clip: MotionClip, prefix
     """
     t = np.minimum(np.arange(len(qpos)), clip.num_frames - 1)
     joint_names = clip.joint_names or list(JOINT_NAMES)  # a file without names is in G1 order
-    root = clip.body_names.index(ROOT_BODY_NAME) if clip.body_names else 0
+    unknown = [n for n in joint_names if n not in JOINT_NAMES]
+    if unknown:
+        raise ValueError(f"render_clip: the clip's joints {unknown} are not G1 joints {list(JOINT_NAMES)}")
+    root = _root_index(clip)
     free = model.joint(f"{prefix}floating_base_joint").qposadr[0]
     qpos[:, free: free + 3] = clip.body_pos_w[t, root]
     qpos[:, free + 3: free + 7] = clip.body_quat_w[t, root]
     for j, name in enumerate(joint_names):
         qpos[:, model.joint(prefix + name).qposadr[0]] = clip.joint_pos[t, j]
+
+
+def _root_index(clip: MotionClip) -> int:
+    if not clip.body_names:
+        return 0  # a file without names starts with the root, as BeyondMimic's do
+    if ROOT_BODY_NAME not in clip.body_names:
+        raise ValueError(
+            f"render_clip: the clip has no {ROOT_BODY_NAME!r} body to place the robot; bodies: {clip.body_names}"
+        )
+    return clip.body_names.index(ROOT_BODY_NAME)
 
 
 def _frame_indices(clip: MotionClip, fps: float, frames: Sequence[int] | None) -> np.ndarray:
@@ -123,9 +136,10 @@ def render_clip(
 ) -> Path:
     """Render a G1 clip with a camera following the pelvis; returns what was written.
 
-    ``out_path`` ending in ``/`` writes ``frame_00000.png, ...`` into that folder; ending in ``.png``
-    writes that one file for a single frame, else ``<stem>_00000.png, ...`` beside it; any other
-    name (``.mp4``, ``.gif``) is a video through ``imageio`` (with ``imageio-ffmpeg`` for MP4).
+    ``out_path`` ending in ``/`` (or naming a folder, or without suffix) writes ``frame_00000.png, ...``
+    into that folder; ending in ``.png`` it writes that one file for a single frame, else
+    ``<stem>_00000.png, ...`` beside it; any other name (``.mp4``, ``.gif``) is a video through
+    ``imageio`` (with ``imageio-ffmpeg`` for MP4).
     Without ``imageio`` the frames go to PNG files in a folder named like the video, with a warning.
     ``fps`` (default: the clip's) resamples by picking the nearest clip frame; ``frames`` picks clip
     frame indices directly. ``ghost`` draws a second clip as a translucent blue robot (e.g. the
@@ -146,7 +160,7 @@ def render_clip(
     if ghost_clip is not None:
         _fill_qpos(qpos, model, ghost_clip, GHOST_PREFIX)
 
-    root = clip.body_names.index(ROOT_BODY_NAME) if clip.body_names else 0
+    root = _root_index(clip)
     window = max(1, int(round(CAMERA_SMOOTHING_S * clip.fps)))
     kernel = np.ones(window) / window
     padded = np.pad(clip.body_pos_w[:, root], ((window // 2, window - 1 - window // 2), (0, 0)), mode="edge")
@@ -163,7 +177,9 @@ def render_clip(
             camera.lookat[:] = lookat[i]
             renderer.update_scene(data, camera)
             images.append(renderer.render().copy())
-    return _write(images, Path(out_path), str(out_path).endswith(("/", os.sep)), fps)
+    out = Path(out_path)
+    is_folder = str(out_path).endswith(("/", os.sep)) or out.is_dir() or not out.suffix
+    return _write(images, out, is_folder, fps)
 
 
 def _write_pngs(images: list[np.ndarray], folder: Path, stem: str) -> Path:

@@ -15,6 +15,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from locomimic.motions.convert import clip_from_qpos
+from locomimic.motions.formats import MotionClip, save_npz
 from locomimic.robots.unitree_g1 import (
     BODY_NAMES,
     FOOT_BODY_NAMES,
@@ -40,7 +42,9 @@ YAW_AMPLITUDE = 0.06
 ARM_SWING_AMPLITUDE = 0.3
 """Shoulder pitch swing when one foot is a full step ahead [rad]."""
 IK_TOLERANCE = 1e-5
-"""Largest foot position [m] / orientation [rad] error the solver accepts."""
+"""Foot position [m] / orientation [rad] error at which the solver stops iterating."""
+REACH_TOLERANCE = 1e-3
+"""Largest foot error in the finished clip; more means the plan asked for an unreachable step."""
 
 
 def _smooth(x: np.ndarray, sigma: float) -> np.ndarray:
@@ -66,9 +70,9 @@ def _yaw_quat(yaw: np.ndarray) -> np.ndarray:
 
 def _foot_trajectories(
     t: np.ndarray, step_time: float, speed: float, rng: np.random.Generator, feet_xy0: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Feet positions ``[T, 2, 3]`` (sites, z = lift above the standing height), the stance weight
-    ``[T]`` (+1 all on the left foot, -1 right) and the number of steps.
+) -> tuple[np.ndarray, np.ndarray]:
+    """Foot site positions ``[T, 2, 3]`` (z: lift above standing) and the stance weight ``[T]``
+    (+1 all on the left foot, -1 all on the right).
 
     The left foot steps first. Step k lands the swing foot k nominal step lengths ahead of the
     start; the first step is half a stride, and the last brings the feet side by side again.
@@ -114,7 +118,7 @@ def _foot_trajectories(
             # Back onto both feet over one step time after the last touchdown.
             settle = np.clip((t - t1) / step_time, 0, 1)
             weight[after] = stance_sign * (1 - settle[after])
-    return feet, weight, num_steps
+    return feet, weight
 
 
 class _LegIK:
@@ -132,16 +136,17 @@ class _LegIK:
         self.jacr = np.zeros((3, model.nv))
 
     def _errors(self, foot: int, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
+        """``[6]`` world-frame position and rotation-vector errors of one foot."""
         d = self.data
-        err_rot = np.zeros(3)
-        current = np.zeros(4)
-        mujoco.mju_mat2Quat(current, d.xmat[self.body_ids[foot]])
-        delta = np.zeros(4)
-        mujoco.mju_mulQuat(delta, quat, np.array([current[0], *-current[1:]]))  # world-frame error
+        inverse, delta, err_rot = np.zeros(4), np.zeros(4), np.zeros(3)
+        mujoco.mju_negQuat(inverse, d.xquat[self.body_ids[foot]])
+        mujoco.mju_mulQuat(delta, quat, inverse)  # target * current^-1: the rotation still to go, in world
         mujoco.mju_quat2Vel(err_rot, delta, 1.0)
         return np.concatenate([pos - d.site_xpos[self.site_ids[foot]], err_rot])
 
-    def solve(self, qpos: np.ndarray, feet_pos: np.ndarray, feet_quat: np.ndarray, iters: int = 50) -> tuple[np.ndarray, float]:
+    def solve(
+        self, qpos: np.ndarray, feet_pos: np.ndarray, feet_quat: np.ndarray, iters: int = 50
+    ) -> tuple[np.ndarray, float]:
         """Leg joints of ``qpos`` (root and other joints held) placing the feet; returns (qpos, max error)."""
         m, d = self.model, self.data
         d.qpos[:] = qpos
@@ -192,7 +197,7 @@ def synthesize_walk(
     site0 = ik.data.site_xpos[ik.site_ids].copy()  # [2, 3]
     foot_quat0 = ik.data.xquat[ik.body_ids].copy()  # [2, 4]
 
-    feet, weight, _ = _foot_trajectories(t, step_time, speed, rng, site0[:, :2])
+    feet, weight = _foot_trajectories(t, step_time, speed, rng, site0[:, :2])
     feet[:, :, 2] += site0[:, 2]
 
     # The pelvis follows the feet's midpoint, sways over the stance foot and twists with the stride.
@@ -217,24 +222,24 @@ def synthesize_walk(
     q = q_default.copy()  # each frame's solve starts from the previous frame's legs
     worst = 0.0
     for i in range(num_frames):
+        # qpos: root position 3, root quaternion 4, legs 12, waist and arms 17
         q[:3], q[3:7], q[19:] = root_pos[i], root_quat[i], joint_pos[i, 12:]
         q, err = ik.solve(q, feet[i], foot_quat0)
         worst = max(worst, err)
         joint_pos[i, :12] = q[7:19]
-    if worst > 1e-3:
+    if worst > REACH_TOLERANCE:
         raise RuntimeError(
-            f"synthesize_walk: feet missed their targets by {worst:.4f} (m or rad); "
-            f"{speed=} m/s with {step_time=} s asks for steps the G1's legs cannot reach"
+            f"synthesize_walk: feet missed their targets by {worst:.4f} (m or rad): steps of "
+            f"{speed=} m/s * {step_time=} s = {speed * step_time:.2f} m are longer than the G1's flat-footed "
+            f"reach (about 0.3 m); lower speed or step_time"
         )
     return root_pos, root_quat, joint_pos, fps
 
 
 def synthesize_walk_clip(
     duration_s: float = 10.0, fps: int = 50, speed: float = 0.5, step_time: float = 0.5, seed: int = 0
-):
-    """:func:`synthesize_walk` as a :class:`~locomimic.motions.formats.MotionClip` of every G1 body."""
-    from locomimic.motions.convert import clip_from_qpos
-
+) -> MotionClip:
+    """:func:`synthesize_walk` as a :class:`MotionClip` of every G1 body, velocities included."""
     root_pos, root_quat, joint_pos, fps = synthesize_walk(duration_s, fps, speed, step_time, seed)
     return clip_from_qpos(
         g1_model(with_actuators=False), root_pos, root_quat, joint_pos, fps, JOINT_NAMES, BODY_NAMES
@@ -243,8 +248,6 @@ def synthesize_walk_clip(
 
 def default_walk_clip_path() -> Path:
     """``$LOCOMIMIC_CACHE/motions/walk.npz`` (default cache ``~/.cache/locomimic``), synthesized when missing."""
-    from locomimic.motions.formats import save_npz
-
     path = Path(os.environ.get("LOCOMIMIC_CACHE", "~/.cache/locomimic")).expanduser() / "motions" / "walk.npz"
     if not path.exists():
         save_npz(synthesize_walk_clip(), path)  # atomic: parallel workers never read half a file

@@ -19,7 +19,7 @@ from locomimic.agents.sac.algorithm import (
     soft_update,
 )
 from locomimic.agents.sac.networks import Actor, CriticEnsemble, tanh_gaussian_log_prob
-from locomimic.rl import Collector, Transition, latest_checkpoint
+from locomimic.rl import Collector, Runner, Transition, latest_checkpoint
 
 SMALL = dict(
     actor_hidden_dims=[32, 32],
@@ -30,6 +30,15 @@ SMALL = dict(
     log_interval=1000,
     save_interval=1000,
 )
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """Tiny CPU models: intra-op threads only add overhead (and contend with parallel test runs)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
 
 
 @pytest.fixture
@@ -286,13 +295,14 @@ def test_distributional_critic_regresses_to_terminal_rewards():
 # --- runner ---
 
 
-def _runner(tmp_path, **overrides) -> SacRunner:
-    env = PointMassEnv(8, seed=0, max_episode_length=20)
-    return make_runner(env, {**SMALL, **overrides}, tmp_path, "cpu", logger_backend="none")
+def _runner(tmp_path, device, **overrides) -> SacRunner:
+    env = PointMassEnv(8, device=device, seed=0, max_episode_length=20)
+    return make_runner(env, {**SMALL, **overrides}, tmp_path, device, logger_backend="none")
 
 
-def test_runner_logs_losses_alpha_q_and_episodes(tmp_path):
-    runner = _runner(tmp_path)
+def test_runner_logs_losses_alpha_q_and_episodes(tmp_path, device):
+    runner = _runner(tmp_path, device)
+    assert isinstance(runner, Runner)
     runner.learn(25)
     lines = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
     assert len(lines) == 25 and lines[-1]["iteration"] == 25
@@ -318,14 +328,14 @@ def test_critic_reads_the_policy_group_when_the_env_has_no_critic_group(tmp_path
     runner.learn(4)
 
 
-def test_checkpoint_round_trip_restores_actions_and_iteration(tmp_path):
-    runner = _runner(tmp_path, save_interval=10)
+def test_checkpoint_round_trip_restores_actions_and_iteration(tmp_path, device):
+    runner = _runner(tmp_path, device, save_interval=10)
     runner.learn(20)
     assert latest_checkpoint(tmp_path).name == "model_20.pt"
     obs = runner.collector.obs
     before = runner.act(obs)
 
-    fresh = _runner(tmp_path / "resumed", seed=7)
+    fresh = _runner(tmp_path / "resumed", device, seed=7)
     assert not torch.allclose(fresh.act(obs), before)
     fresh.load(tmp_path / "model_20.pt")
     assert fresh.current_iteration == 20
@@ -337,9 +347,9 @@ def test_checkpoint_round_trip_restores_actions_and_iteration(tmp_path):
     assert latest_checkpoint(tmp_path / "resumed").name == "model_25.pt"
 
 
-def test_onnx_export_matches_torch(tmp_path):
+def test_onnx_export_matches_torch(tmp_path, device):
     onnx = pytest.importorskip("onnxruntime")
-    runner = _runner(tmp_path)
+    runner = _runner(tmp_path, device)
     runner.learn(10)  # non-trivial normaliser statistics
     error = runner.export_onnx(tmp_path / "policy.onnx")
     assert error < 1e-5
@@ -347,8 +357,8 @@ def test_onnx_export_matches_torch(tmp_path):
     assert [i.name for i in session.get_inputs()] == ["obs"]
     assert [o.name for o in session.get_outputs()] == ["actions"]
     obs = runner.collector.obs
-    (out,) = session.run(None, {"obs": obs["policy"].numpy()})
-    torch.testing.assert_close(torch.from_numpy(out), runner.act(obs), atol=1e-5, rtol=0)
+    (out,) = session.run(None, {"obs": obs["policy"].cpu().numpy()})
+    torch.testing.assert_close(torch.from_numpy(out), runner.act(obs).cpu(), atol=1e-5, rtol=0)
 
 
 # --- learning on the toy task ---
@@ -381,7 +391,6 @@ LEARN = dict(
 
 @pytest.mark.parametrize("cfg", [SacCfg(**LEARN), mean_sac_cfg(**LEARN)], ids=["sac", "meansac"])
 def test_learns_the_point_mass_task(cfg):
-    torch.set_num_threads(1)  # tiny networks: threads only add overhead
     env = PointMassEnv(16, seed=0, max_episode_length=100)
     runner = SacRunner(env, cfg, logger_backend="none")
     runner.learn(1500)

@@ -107,3 +107,8 @@ def test_clip_and_cached_file(tmp_path, monkeypatch, walk):
     np.testing.assert_allclose(load_npz(path).joint_pos, clip.joint_pos, atol=1e-6)
     path.unlink()
     assert default_walk_clip_path().is_file()  # regenerated when missing
+
+
+def test_rejects_steps_longer_than_the_legs():
+    with pytest.raises(RuntimeError, match="reach"):
+        synthesize_walk(duration_s=4.0, speed=0.9)

@@ -17,8 +17,9 @@ class DeterministicPolicy(nn.Module):
 
     def __init__(self, normalizer: nn.Module, actor: Actor):
         super().__init__()
-        self.normalizer = copy.deepcopy(normalizer).cpu().eval()
-        self.actor = copy.deepcopy(actor).cpu().eval()
+        self.normalizer = copy.deepcopy(normalizer).cpu()
+        self.actor = copy.deepcopy(actor).cpu()
+        self.eval()
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.actor.deterministic(self.normalizer(obs))

@@ -1,0 +1,86 @@
+"""The Hydra command line: config errors before any work, run folders, resume, export, play."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from hydra import compose, initialize_config_dir
+
+from locomimic.cli.common import ConfigError
+from locomimic.cli.train import train
+from locomimic.conf import CONF_DIR
+
+
+def run_train(tmp_path: Path, *overrides: str) -> Path:
+    args = [f"runs_root={tmp_path}", "device=cpu", "logger=none", *overrides]
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+        cfg = compose(config_name="train", overrides=args)
+    agent = next((o.split("=")[1] for o in args if o.startswith("agent=")), "ppo")
+    return train(cfg, args, agent)
+
+
+def test_wrong_top_level_key_fails_before_work(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "locomimic.cli.train", "itertions=3", f"runs_root={tmp_path}"],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert out.returncode != 0
+    assert "itertions" in out.stderr
+    assert not any(tmp_path.iterdir())
+
+
+def test_wrong_env_key_names_it(tmp_path):
+    with pytest.raises(ConfigError, match="no key 'nope'"):
+        run_train(tmp_path, "+env.rewards.nope.weight=1.0")
+    with pytest.raises(ConfigError, match="expected a positive integer"):
+        run_train(tmp_path, "env.num_envs=-3")
+    with pytest.raises(ConfigError, match="unknown task"):
+        run_train(tmp_path, "task=NoSuchTask")
+    with pytest.raises(ConfigError, match="expected a number"):
+        run_train(tmp_path, "+env.episode_length_s=long")
+
+
+def test_train_writes_run_folder_and_resume_continues(tmp_path):
+    run = run_train(tmp_path, "iterations=2", "env.num_envs=8", "agent.num_steps_per_env=8",
+                    "+env.rewards.alive.weight=0.5", "agent.save_interval=1")
+    assert run.parent == tmp_path / "Cartpole" / "ppo"
+    stamp, digest = run.name.rsplit("-", 1)
+    assert len(digest) == 8
+    resolved = yaml.safe_load((run / "config.yaml").read_text())
+    assert resolved["agent"]["num_steps_per_env"] == 8  # the command line beats the task default (32)
+    assert resolved["env_overrides"]["rewards.alive.weight"] == 0.5
+    env_cfg = yaml.safe_load((run / "env_config.yaml").read_text())
+    assert env_cfg["rewards"]["alive"]["weight"] == 0.5
+    assert (run / "model_2.pt").is_file() and (run / "policy.onnx").is_file()
+
+    again = run_train(tmp_path, "iterations=1", "resume=true", "env.num_envs=8", "agent.num_steps_per_env=8")
+    assert again == run
+    assert (run / "model_3.pt").is_file()
+
+
+def test_export_and_play_commands(tmp_path):
+    run = run_train(tmp_path, "iterations=1", "env.num_envs=4", "agent.num_steps_per_env=4", "export_onnx=false")
+    out = subprocess.run(
+        [sys.executable, "-m", "locomimic.cli.export", f"run_dir={run}", f"output={tmp_path}/p.onnx"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "p.onnx").is_file()
+    from locomimic.cli.common import load_run
+    from locomimic.cli.play import rollout
+
+    env, runner, _ = load_run(run, device="cpu", num_envs=2)
+    stats = rollout(env, runner, steps=20)
+    assert "episode/count" in stats
+
+
+def test_export_of_missing_run_fails_cleanly(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "locomimic.cli.export", f"run_dir={tmp_path}/nothing"],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert out.returncode == 2 and "no config.yaml" in out.stderr
