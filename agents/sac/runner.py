@@ -167,6 +167,9 @@ class _EpisodeWindow:
     """Episode means over all iterations since the last progress line (one iteration often ends none)."""
 
     def __init__(self):
+        self._reset()
+
+    def _reset(self) -> None:
         self.sums = {"episode/return": 0.0, "episode/length": 0.0}
         self.count = 0.0
 
@@ -179,5 +182,5 @@ class _EpisodeWindow:
 
     def pop(self) -> dict[str, float]:
         out = {key: total / self.count for key, total in self.sums.items()} if self.count > 0 else {}
-        self.__init__()
+        self._reset()
         return out

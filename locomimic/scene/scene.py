@@ -48,6 +48,20 @@ class SceneEntityCfg:
         return self
 
 
+def _adopt_options(child: mujoco.MjSpec, parent: mujoco.MjSpec) -> None:
+    """Physics options belong to :class:`SimulationCfg`, not to an entity's MJCF: align them before attach."""
+    for name in dir(parent.option):
+        if name.startswith("_"):
+            continue
+        value = getattr(parent.option, name)
+        if callable(value):
+            continue
+        try:
+            setattr(child.option, name, value)
+        except (AttributeError, TypeError):
+            pass
+
+
 class Scene:
     def __init__(self, cfg: SceneCfg):
         from locomimic.scene.entity_data import Entity
@@ -66,6 +80,7 @@ class Scene:
         for name, ecfg in cfg.entities.items():
             child = ecfg.spec_fn()
             add_pd_actuators(child, ecfg.actuators, owner=f"entity {name!r}")
+            _adopt_options(child, self.spec)
             frame = self.spec.worldbody.add_frame()
             self.spec.attach(child, prefix=f"{name}/", frame=frame)
         self.mj_model = self.spec.compile()
