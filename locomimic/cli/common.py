@@ -120,7 +120,7 @@ def resolve_run_config(cfg: DictConfig, cli_overrides: list[str], agent_choice: 
             agent = OmegaConf.to_container(node)
     env_cfg = spec.env_cfg()
     env_over = {k[len("env."):]: v for k, v in parsed.items() if k.startswith("env.")}
-    for key, value in OmegaConf.to_container(cfg.env).items():
+    for key, value in _flatten(OmegaConf.to_container(cfg.env)).items():
         env_over.setdefault(key, value)
     apply_env_overrides(env_cfg, env_over)
     env_cfg.seed = int(cfg.seed)
@@ -129,6 +129,18 @@ def resolve_run_config(cfg: DictConfig, cli_overrides: list[str], agent_choice: 
     resolved["agent_choice"] = agent_choice or runner
     resolved["env_overrides"] = {k: v for k, v in env_over.items() if v is not None}
     return resolved, env_cfg
+
+
+def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:
+    """``{"rewards": {"alive": {"weight": 1}}}`` -> ``{"rewards.alive.weight": 1}`` (lists are leaves)."""
+    out = {}
+    for key, value in d.items():
+        path = f"{prefix}{key}"
+        if isinstance(value, dict) and value:
+            out.update(_flatten(value, path + "."))
+        else:
+            out[path] = value
+    return out
 
 
 def config_hash(resolved: dict) -> str:
