@@ -15,8 +15,8 @@ from locomimic.cli.train import train
 from locomimic.conf import CONF_DIR
 
 
-def run_train(tmp_path: Path, *overrides: str) -> Path:
-    args = [f"runs_root={tmp_path}", "device=cpu", "logger=none", *overrides]
+def run_train(tmp_path: Path, *overrides: str, logger: str = "none") -> Path:
+    args = [f"runs_root={tmp_path}", "device=cpu", f"logger={logger}", *overrides]
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
         cfg = compose(config_name="train", overrides=args)
     agent = next((o.split("=")[1] for o in args if o.startswith("agent=")), "ppo")
@@ -84,3 +84,12 @@ def test_export_of_missing_run_fails_cleanly(tmp_path):
         capture_output=True, text=True, timeout=120,
     )
     assert out.returncode == 2 and "no config.yaml" in out.stderr
+
+
+def test_wandb_offline_logging_needs_no_network(tmp_path, monkeypatch):
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    monkeypatch.setenv("WANDB_SILENT", "true")
+    run = run_train(tmp_path, "iterations=1", "env.num_envs=4", "agent.num_steps_per_env=4", "export_onnx=false",
+                    logger="wandb")
+    offline = list(run.rglob("offline-run-*"))
+    assert offline, f"no offline wandb run under {run}"

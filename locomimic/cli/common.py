@@ -83,21 +83,6 @@ def apply_env_overrides(env_cfg: Any, overrides: dict[str, Any]) -> Any:
     return env_cfg
 
 
-def env_cfg_to_dict(obj: Any) -> Any:
-    """A YAML-friendly view of an env config (functions and classes by qualified name)."""
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {f.name: env_cfg_to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
-    if isinstance(obj, dict):
-        return {str(k): env_cfg_to_dict(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [env_cfg_to_dict(v) for v in obj]
-    if callable(obj):
-        return f"{getattr(obj, '__module__', '?')}.{getattr(obj, '__qualname__', repr(obj))}"
-    if isinstance(obj, (int, float, str, bool)) or obj is None:
-        return obj
-    return repr(obj)
-
-
 # ---------------------------------------------------------------------- building
 def resolve_run_config(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = None) -> tuple[dict, Any]:
     """Merge task defaults under the command line; returns (resolved dict, env config dataclass)."""
@@ -168,10 +153,12 @@ def make_runner(env, agent_cfg: dict, log_dir, device: str, logger_cfg: dict):
     except ModuleNotFoundError:
         raise ConfigError(f"agent.runner={runner!r}: no such runner (ppo, sac, tdmpc2)") from None
     backend = logger_cfg.get("backend", "tensorboard") if log_dir is not None else "none"
-    if backend == "wandb" and logger_cfg.get("mode"):
+    if backend == "wandb":
         import os
 
-        os.environ["WANDB_MODE"] = str(logger_cfg["mode"])
+        os.environ["WANDB_DIR"] = str(log_dir)  # rsl-rl's writer does not pass a dir: keep wandb files in the run
+        if logger_cfg.get("mode"):
+            os.environ["WANDB_MODE"] = str(logger_cfg["mode"])
     cfg = {k: v for k, v in agent_cfg.items()}
     return module.make_runner(env, cfg, log_dir=log_dir, device=device, logger_backend=backend)
 

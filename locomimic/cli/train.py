@@ -38,10 +38,10 @@ def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = 
         run_dir = new_run_dir(resolved)
         with open(run_dir / "config.yaml", "w") as f:
             yaml.safe_dump(resolved, f, sort_keys=False)
-        from locomimic.cli.common import env_cfg_to_dict
+        from locomimic.utils.config import cfg_to_dict
 
         with open(run_dir / "env_config.yaml", "w") as f:
-            yaml.safe_dump(env_cfg_to_dict(env_cfg), f, sort_keys=False)
+            yaml.safe_dump(cfg_to_dict(env_cfg), f, sort_keys=False)
     print(f"[locomimic] task {cfg.task} | agent {resolved['agent_choice']} | device {device} | run {run_dir}", flush=True)
     torch.manual_seed(int(cfg.seed))
     env = ManagerBasedRlEnv(env_cfg, device=device)

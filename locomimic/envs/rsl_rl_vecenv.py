@@ -7,6 +7,17 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from locomimic.envs.manager_based_rl_env import ManagerBasedRlEnv
+from locomimic.utils.config import cfg_to_dict
+
+
+class _CfgView:
+    """The env config as rsl-rl's log writers want it (``to_dict()``)."""
+
+    def __init__(self, cfg):
+        self._cfg = cfg
+
+    def to_dict(self) -> dict:
+        return cfg_to_dict(self._cfg)
 
 
 class RslRlVecEnv(VecEnv):
@@ -18,7 +29,7 @@ class RslRlVecEnv(VecEnv):
         self.num_actions = env.num_actions
         self.max_episode_length = env.max_episode_length
         self.device = env.device
-        self.cfg = {"task": type(env.cfg).__name__, "num_envs": env.num_envs, "step_dt": env.step_dt}
+        self.cfg = _CfgView(env.cfg)
         self.clip_actions = clip_actions
         self._obs, _ = env.reset()
 

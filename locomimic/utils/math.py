@@ -129,3 +129,19 @@ def quat_box_minus(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 
 def wrap_to_pi(x: torch.Tensor) -> torch.Tensor:
     return torch.remainder(x + torch.pi, 2 * torch.pi) - torch.pi
+
+
+def quat_from_euler_xyz(roll: torch.Tensor, pitch: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+    """Quaternion of intrinsic z-y'-x'' (yaw, then pitch, then roll) angles: ``q = q_z(yaw) q_y(pitch) q_x(roll)``."""
+    cr, sr = torch.cos(roll * 0.5), torch.sin(roll * 0.5)
+    cp, sp = torch.cos(pitch * 0.5), torch.sin(pitch * 0.5)
+    cy, sy = torch.cos(yaw * 0.5), torch.sin(yaw * 0.5)
+    return torch.stack(
+        (
+            cy * cp * cr + sy * sp * sr,
+            cy * cp * sr - sy * sp * cr,
+            cy * sp * cr + sy * cp * sr,
+            sy * cp * cr - cy * sp * sr,
+        ),
+        dim=-1,
+    )

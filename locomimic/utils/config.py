@@ -1,0 +1,21 @@
+"""Config plumbing: dataclass configs as plain, YAML-friendly dicts."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+
+def cfg_to_dict(obj: Any) -> Any:
+    """A YAML-friendly view of a config (functions and classes by qualified name)."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: cfg_to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, dict):
+        return {str(k): cfg_to_dict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [cfg_to_dict(v) for v in obj]
+    if callable(obj):
+        return f"{getattr(obj, '__module__', '?')}.{getattr(obj, '__qualname__', repr(obj))}"
+    if isinstance(obj, (int, float, str, bool)) or obj is None:
+        return obj
+    return repr(obj)
