@@ -159,7 +159,7 @@ def make_runner(env, agent_cfg: dict, log_dir, device: str, logger_cfg: dict):
         os.environ["WANDB_DIR"] = str(log_dir)  # rsl-rl's writer does not pass a dir: keep wandb files in the run
         if logger_cfg.get("mode"):
             os.environ["WANDB_MODE"] = str(logger_cfg["mode"])
-    cfg = {k: v for k, v in agent_cfg.items()}
+    cfg = {k: v for k, v in agent_cfg.items() if k != "runner"}
     return module.make_runner(env, cfg, log_dir=log_dir, device=device, logger_backend=backend)
 
 

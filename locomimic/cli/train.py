@@ -10,8 +10,11 @@ import yaml
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from locomimic.cli.config_store import register_agent_configs
 from locomimic.conf import CONF_DIR
 from locomimic.rl import latest_checkpoint
+
+register_agent_configs()
 
 
 def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = None) -> Path:
