@@ -59,10 +59,13 @@ def _summary(per_call: list[float], items: int) -> dict:
     return {"median": statistics.median(rates), "min": rates[0], "max": rates[-1]}
 
 
-def _make_env(task: str, num_envs: int, device: str):
-    import locomimic
+def _make_env(task: str, num_envs: int, device: str, overrides: dict | None = None):
+    from locomimic.cli.common import apply_env_overrides
+    from locomimic.envs import ManagerBasedRlEnv
+    from locomimic.registry import get_task
 
-    return locomimic.make(task, num_envs=num_envs, device=device)
+    cfg = apply_env_overrides(get_task(task).env_cfg(), {**(overrides or {}), "num_envs": num_envs})
+    return ManagerBasedRlEnv(cfg, device=device)
 
 
 def bench_sim(args) -> dict:
@@ -75,7 +78,7 @@ def bench_sim(args) -> dict:
         model = mujoco.MjModel.from_xml_path(args.model)
         sim = Simulation(model, args.num_envs, args.device, SimulationCfg(timestep=model.opt.timestep))
     else:
-        sim = _make_env(args.model, args.num_envs, args.device).sim
+        sim = _make_env(args.model, args.num_envs, args.device, args.overrides).sim
     sim.step(1)  # compile + capture
     per = _time_blocks(lambda: sim.step(1), args.steps, args.repeats, sim.device)
     return {"physics_steps_per_s": _summary(per, args.num_envs)}
@@ -85,7 +88,7 @@ def bench_env(args) -> dict:
     """Env steps/s of a registered task with all managers and random actions; share outside physics."""
     import torch
 
-    env = _make_env(args.model, args.num_envs, args.device)
+    env = _make_env(args.model, args.num_envs, args.device, args.overrides)
     env.reset()
     action = torch.zeros(env.num_envs, env.num_actions, device=env.device)
 
@@ -121,7 +124,7 @@ def bench_ppo(args) -> dict:
     from omegaconf import OmegaConf
     from locomimic.conf import CONF_DIR
 
-    env = _make_env(args.model, args.num_envs, args.device)
+    env = _make_env(args.model, args.num_envs, args.device, args.overrides)
     base = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "agent" / "ppo.yaml"))
     task_over = get_task(args.model).agents.get("ppo")
     cfg = OmegaConf.to_container(OmegaConf.merge(base, task_over() if task_over else {}))
@@ -151,7 +154,17 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--steps", type=int, default=100, help="timed calls per repeat")
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--json", type=Path, default=None, help="also write the result here")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="env config override, e.g. --set motion_file=clip.npz (repeatable)")
     args = p.parse_args(argv)
+    import yaml
+
+    args.overrides = {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            p.error(f"--set {item!r}: expected KEY=VALUE")
+        args.overrides[key] = yaml.safe_load(value)
     from locomimic.cli.common import ConfigError, resolve_device
 
     try:

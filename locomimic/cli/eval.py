@@ -68,6 +68,7 @@ def evaluate(env, runner, episodes: int | None = None, seed: int = 0, noise: boo
     trackers = _tracking_terms(env)
     reward_names = env.reward_manager.term_names
     term_names = env.termination_manager.term_names
+    failures = [t for t in term_names if not env.termination_manager.cfgs[t].time_out]  # they win over time-outs
 
     finished = torch.zeros(n, dtype=torch.long, device=dev)
     ret = torch.zeros(n, device=dev)
@@ -99,8 +100,9 @@ def evaluate(env, runner, episodes: int | None = None, seed: int = 0, noise: boo
             records["terms"] += term_sums[ids].tolist()
             steps = (length[ids] - 1).clamp_min(1).unsqueeze(-1)
             records["errors"] += (err_sums[ids] / steps).tolist()
-            for i in ids.tolist():
-                ended = [t for t in term_names if bool(env.termination_manager.term_dones[t][i])]
+            dones = {t: env.termination_manager.term_dones[t][ids].tolist() for t in term_names}
+            for k in range(len(ids)):
+                ended = [t for t in failures if dones[t][k]] or [t for t in term_names if dones[t][k]]
                 records["ended_by"].append(ended[0] if ended else "nan_guard")
         finished += ending.long()
         d = done.unsqueeze(-1)

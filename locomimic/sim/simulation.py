@@ -140,8 +140,10 @@ class Simulation:
         if cfg.njmax is not None:
             njmax = cfg.njmax
         else:
-            # pyramidal friction cone: 2 * (condim - 1) rows per contact, plus limits and equalities
-            njmax = 6 * nconmax + int(m.njnt) + 6 * int(m.neq)
+            # pyramidal friction cones: 2 (condim - 1) rows per contact (elliptic: condim), plus limits and equalities
+            condim = int(m.geom_condim.max()) if m.ngeom else 3
+            rows = condim if m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC else max(2 * (condim - 1), 1)
+            njmax = rows * nconmax + int(m.njnt) + 6 * int(m.neq)
         return nconmax, njmax
 
     # ------------------------------------------------------------------ model fields

@@ -6,14 +6,16 @@
   leg telescopes on a prismatic knee (positive = extension, negative = retraction).
 
   The slope is virtual: the floor is the plane z = 0 and gravity is rotated by 0.2 rad about y, so
-  "downhill" is +x. This file has no floor and no actuators: walker_scene_spec() adds the floor
-  and the PD actuators are added from robots.passive_walker.WALKER_ACTUATORS.
+  "downhill" is +x. The option line mirrors SLOPE_RAD and WALKER_TIMESTEP of __init__.py (a test
+  checks it); a locomimic Scene replaces it with its own simulation options. This file has no floor
+  and no actuators: walker_scene_spec() adds the floor, and the PD actuators come from
+  WALKER_ACTUATORS.
 
   Only the feet collide (contype/conaffinity 1); the torso, thighs and shins have collisions off.
 -->
 <mujoco model="passive_walker">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.001" gravity="1.949 0 -9.614" integrator="Euler"/>
+  <option timestep="0.001" gravity="1.948946 0 -9.614453" integrator="implicitfast"/>
 
   <default>
     <geom contype="0" conaffinity="0" rgba="0.7 0.7 0.75 1"/>
@@ -22,7 +24,7 @@
             friction="1.0 0.005 0.0001" rgba="0.2 0.2 0.25 1"/>
     </default>
     <default class="knee">
-      <joint type="slide" axis="0 0 -1" range="-0.30 0.30" damping="0"/>
+      <joint type="slide" axis="0 0 -1" range="-0.30 0.30"/>
     </default>
   </default>
 
