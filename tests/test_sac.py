@@ -112,7 +112,8 @@ def _batch(n: int, terminated: bool, truncated: bool) -> Transition:
     g = torch.Generator().manual_seed(1)
 
     def obs():
-        return TensorDict({"policy": torch.randn(n, 3, generator=g), "critic": torch.randn(n, 4, generator=g)}, batch_size=[n])
+        groups = {"policy": torch.randn(n, 3, generator=g), "critic": torch.randn(n, 4, generator=g)}
+        return TensorDict(groups, batch_size=[n])
 
     return Transition(
         obs=obs(),
@@ -208,7 +209,8 @@ def test_categorical_target_picks_the_lower_member_or_averages():
     avg = categorical_target(torch.zeros(1), logits, atoms, mean_q=True, **args)
     torch.testing.assert_close(avg, torch.tensor([[0.0, 0.5, 0.0, 0.5, 0.0]]))
     # The entropy bonus shifts every atom by -alpha * log pi: here +1, onto the next atom.
-    shifted = categorical_target(torch.zeros(1), logits, atoms, mean_q=False, **{**args, "alpha": 1.0, "next_log_prob": -torch.ones(1)})
+    bonus = {**args, "alpha": 1.0, "next_log_prob": -torch.ones(1)}
+    shifted = categorical_target(torch.zeros(1), logits, atoms, mean_q=False, **bonus)
     torch.testing.assert_close(shifted, torch.tensor([[0.0, 0.0, 1.0, 0.0, 0.0]]))
 
 

@@ -27,7 +27,8 @@ def _transition(step: int, num_envs: int, device) -> Transition:
     code = 100.0 * step + torch.arange(num_envs, dtype=torch.float32, device=device)  # [N]
 
     def obs(offset: float) -> TensorDict:
-        groups = {"policy": (code + offset).unsqueeze(-1).repeat(1, 3), "critic": (code + offset).unsqueeze(-1).repeat(1, 5)}
+        value = (code + offset).unsqueeze(-1)
+        groups = {"policy": value.repeat(1, 3), "critic": value.repeat(1, 5)}
         return TensorDict(groups, batch_size=[num_envs], device=device)
 
     return Transition(

@@ -156,7 +156,9 @@ class Sac(nn.Module):
                 norm.update(obs[group])
 
     @torch.no_grad()
-    def act(self, obs: TensorDict, deterministic: bool = True, generator: torch.Generator | None = None) -> torch.Tensor:
+    def act(
+        self, obs: TensorDict, deterministic: bool = True, generator: torch.Generator | None = None
+    ) -> torch.Tensor:
         x = self.actor_obs(obs)
         return self.actor.deterministic(x) if deterministic else self.actor.sample(x, generator)[0]
 
@@ -174,7 +176,8 @@ class Sac(nn.Module):
         next_critic_obs = self.critic_obs(batch.next_obs)
         args = (next_log_prob, batch.terminated, alpha, cfg.gamma, cfg.mean_q)
         if cfg.distributional:
-            return categorical_target(batch.reward, self.critic_target(next_critic_obs, next_action), self.critic.atoms, *args)
+            next_logits = self.critic_target(next_critic_obs, next_action)
+            return categorical_target(batch.reward, next_logits, self.critic.atoms, *args)
         return critic_target(batch.reward, self.critic_target.q(next_critic_obs, next_action), *args)
 
     def update_critic(self, batch: Transition, generator: torch.Generator | None = None) -> dict[str, torch.Tensor]:

@@ -94,5 +94,6 @@ class ReplayBuffer:
 
     def memory_bytes(self) -> int:
         """Bytes held by the storage tensors (the full capacity, allocated up front)."""
-        tensors = [*self.obs.values(), *self.next_obs.values(), self.action, self.reward, self.terminated, self.truncated]
+        tensors = [*self.obs.values(), *self.next_obs.values()]
+        tensors += [self.action, self.reward, self.terminated, self.truncated]
         return sum(x.numel() * x.element_size() for x in tensors)

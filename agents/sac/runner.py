@@ -45,7 +45,9 @@ class SacRunner:
         self.log_dir = Path(log_dir) if log_dir is not None else None
         dims = env.observation_dims
         if cfg.actor_obs_group not in dims:
-            raise ValueError(f"SacCfg.actor_obs_group={cfg.actor_obs_group!r} is not an env observation group {sorted(dims)}")
+            raise ValueError(
+                f"SacCfg.actor_obs_group={cfg.actor_obs_group!r} is not an env observation group: {sorted(dims)}"
+            )
         critic_group = cfg.critic_obs_group if cfg.critic_obs_group in dims else cfg.actor_obs_group
 
         torch.manual_seed(cfg.seed)
@@ -159,7 +161,8 @@ def _to_floats(metrics: dict[str, torch.Tensor | float], device: torch.device) -
     """Scalar tensors to floats with a single device-to-host copy."""
     if not metrics:
         return {}
-    stacked = torch.stack([torch.as_tensor(v, dtype=torch.float32, device=device).reshape(()) for v in metrics.values()])
+    scalars = [torch.as_tensor(v, dtype=torch.float32, device=device).reshape(()) for v in metrics.values()]
+    stacked = torch.stack(scalars)
     return dict(zip(metrics.keys(), stacked.tolist()))
 
 
