@@ -8,6 +8,8 @@ the two nearest bins) and a distribution becomes a scalar by its expectation, ma
 
 from __future__ import annotations
 
+import math
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -84,8 +86,8 @@ def squashed_gaussian(
     accounted for so that ``-log_prob`` estimates the entropy of the squashed distribution.
     """
     pre_tanh = mean + log_std.exp() * noise
-    log_prob = (-0.5 * noise.pow(2) - log_std - 0.5 * torch.log(torch.tensor(2 * torch.pi))).sum(-1)
+    log_prob = (-0.5 * noise.pow(2) - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
     action = torch.tanh(pre_tanh)
     # log(1 - tanh(u)^2) written stably: 2 * (log 2 - u - softplus(-2u))
-    log_prob = log_prob - (2 * (torch.log(torch.tensor(2.0)) - pre_tanh - F.softplus(-2 * pre_tanh))).sum(-1)
+    log_prob = log_prob - (2 * (math.log(2.0) - pre_tanh - F.softplus(-2 * pre_tanh))).sum(-1)
     return action, log_prob

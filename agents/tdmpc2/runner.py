@@ -69,9 +69,13 @@ class TdMpc2Runner:
         self.model = WorldModel(cfg, obs_dim, self.num_actions).to(self.device)
         self.agent = TdMpc2Agent(self.model, cfg)
         self.planner = MppiPlanner(cfg, self.num_envs, self.num_actions, self.device)
-        self.buffer = SequenceBuffer(
-            cfg.buffer_size // self.num_envs, self.num_envs, obs_dim, self.num_actions, cfg.horizon, self.device
-        )
+        self._buffer_capacity_per_env = cfg.buffer_size // self.num_envs
+        if self._buffer_capacity_per_env < cfg.horizon:
+            raise ValueError(
+                f"TdMpc2Cfg.buffer_size: {cfg.buffer_size} over {self.num_envs} envs leaves fewer than "
+                f"horizon={cfg.horizon} steps per env; expected at least {cfg.horizon * self.num_envs}"
+            )
+        self.buffer: SequenceBuffer | None = None  # allocated by ``learn``: playing needs no replay memory
         self.current_iteration = 0
         self._collector: Collector | None = None  # created on the first ``learn`` (it resets the env)
         self._logger: MetricLogger | None = None
@@ -125,58 +129,87 @@ class TdMpc2Runner:
             self._buffer_ready = enough and self.buffer.num_valid_starts() > 0
         return self._buffer_ready and self.cfg.updates_per_collect > 0
 
+    def _collect(self, timed: bool) -> float:
+        """Act in every env once and store the transitions; returns the acting (planning) time in ms,
+        measured with device syncs only when ``timed``."""
+        group = self.cfg.obs_group
+        state = self._collector.obs[group].to(self.device)
+        if self.cfg.normalize_obs:
+            self.model.obs_normalizer.update(state)
+        t0 = self._clock(timed)
+        action = self._collect_action(state)
+        act_ms = (self._clock(timed) - t0) * 1e3
+        tr = self._collector.step(action.to(self.env.device))
+        done = (tr.terminated | tr.truncated).to(self.device)
+        next_state = tr.next_obs[group].to(self.device)
+        self.buffer.add(state, action, tr.reward.to(self.device), next_state, tr.terminated.to(self.device), done)
+        self.planner.reset(done)  # those envs start a new episode: no warm start
+        return act_ms
+
+    def _update(self) -> dict[str, torch.Tensor]:
+        """``updates_per_collect`` gradient steps once the buffer is ready; metric sums (no host sync)."""
+        sums: dict[str, torch.Tensor] = {}
+        if not self._can_update():
+            return sums
+        for _ in range(self.cfg.updates_per_collect):
+            for k, v in self.agent.update(self.buffer.sample(self.cfg.batch_size)).items():
+                sums[k] = sums[k] + v if k in sums else v
+        return sums
+
     def learn(self, num_iterations: int) -> None:
+        """Every ``log_interval`` iterations, one iteration is timed with device syncs (planning and
+        update latency); the other metrics are means over the window since the last log."""
         cfg = self.cfg
         if self._collector is None:
             self._collector = Collector(self.env)
+        if self.buffer is None:
+            self.buffer = SequenceBuffer(
+                self._buffer_capacity_per_env, self.num_envs, self.model.obs_dim, self.num_actions, self.cfg.horizon,
+                self.device,
+            )
         if self._logger is None:
             self._logger = MetricLogger(self.log_dir, backend=self.logger_backend, config=cfg.to_dict())
-        collector, group = self._collector, cfg.obs_group
         end = self.current_iteration + num_iterations
         sums: dict[str, torch.Tensor] = {}
-        num_updates, window_start, window_iters = 0, time.perf_counter(), 0
+        num_updates, window_iters, window_start = 0, 0, time.perf_counter()
         while self.current_iteration < end:
             it = self.current_iteration
-            timed = (it + 1) % cfg.log_interval == 0 or it == end - 1  # sync-timed sample iterations
-            state = collector.obs[group].to(self.device)
-            if cfg.normalize_obs:
-                self.model.obs_normalizer.update(state)
-
+            timed = (it + 1) % cfg.log_interval == 0 or it == end - 1
+            planned = it >= cfg.seed_iterations
             t0 = self._clock(timed)
-            action = self._collect_action(state)
-            plan_ms = (self._clock(timed) - t0) * 1e3
-            tr = collector.step(action.to(self.env.device))
-            done = (tr.terminated | tr.truncated).to(self.device)
-            self.buffer.add(
-                state, action, tr.reward.to(self.device), tr.next_obs[group].to(self.device),
-                tr.terminated.to(self.device), done,
-            )
-            self.planner.reset(done)
-
-            t0 = self._clock(timed)
-            updates_now = cfg.updates_per_collect if self._can_update() else 0
-            for _ in range(updates_now):
-                for k, v in self.agent.update(self.buffer.sample(cfg.batch_size)).items():
-                    sums[k] = sums[k] + v if k in sums else v
-            update_s = self._clock(timed) - t0
+            act_ms = self._collect(timed)
+            t1 = self._clock(timed)
+            step_sums = self._update()
+            t2 = self._clock(timed)
+            for k, v in step_sums.items():
+                sums[k] = sums[k] + v if k in sums else v
+            updates_now = cfg.updates_per_collect if step_sums else 0
             num_updates += updates_now
             window_iters += 1
             self.current_iteration = it + 1
 
             if timed:
-                elapsed = time.perf_counter() - window_start
-                metrics = {k: float(v) / num_updates for k, v in sums.items()}
-                metrics.update(collector.stats.pop())
-                metrics["perf/steps_per_s"] = window_iters * self.num_envs / elapsed
-                metrics["perf/updates_per_s"] = updates_now / update_s if updates_now else 0.0
-                metrics["buffer/transitions"] = float(len(self.buffer))
-                if self.current_iteration > cfg.seed_iterations:  # planning (not random) latency
-                    metrics["perf/plan_ms"] = plan_ms
-                self._logger.log(metrics, it)
+                means = torch.stack(list(sums.values())).div(num_updates).tolist() if sums else []  # one host sync
+                metrics = dict(zip(sums.keys(), means))
+                metrics.update(self._collector.stats.pop())
+                metrics["perf/steps_per_s"] = window_iters * self.num_envs / (time.perf_counter() - window_start)
+                metrics["perf/collect_ms"] = (t1 - t0) * 1e3  # planning + env step + buffer write
+                if planned:  # not the random actions of the seed phase
+                    metrics["perf/plan_ms"] = act_ms
+                if updates_now:
+                    metrics["perf/updates_per_s"] = updates_now / (t2 - t1)
+                metrics["buffer/steps_per_env"] = float(self.buffer.steps_per_env)
+                self._logger.log(metrics, self.current_iteration)
                 self._logger.progress(it, end, metrics)
-                sums, num_updates, window_start, window_iters = {}, 0, time.perf_counter(), 0
+                sums, num_updates, window_iters, window_start = {}, 0, 0, time.perf_counter()
             if self.log_dir is not None and (self.current_iteration % cfg.save_interval == 0 or self.current_iteration == end):
                 self.save(self.log_dir / f"model_{self.current_iteration}.pt")
+
+    def close(self) -> None:
+        """Flush and close the metric logger."""
+        if self._logger is not None:
+            self._logger.close()
+            self._logger = None
 
     def _clock(self, sync: bool) -> float:
         if sync and self.device.type == "cuda":
@@ -207,18 +240,30 @@ class TdMpc2Runner:
         self._act_planner = None
         self._buffer_ready = False
 
-    def export_onnx(self, path: str | Path) -> None:
-        """The policy prior's mean action (normaliser and encoder inside): input ``obs``, output ``actions``."""
+    def export_onnx(self, path: str | Path, atol: float = 1e-5) -> float:
+        """Write the policy prior's mean action (normaliser and encoder inside) to ONNX, input ``obs``
+        ``[batch, obs_dim]``, output ``actions``; check it with onnxruntime and return the max error
+        (raises above ``atol``). Planning is not exported: a deployed TD-MPC2 acts with its prior."""
+        import onnxruntime as ort
+
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         policy = _PriorPolicy(copy.deepcopy(self.model).cpu()).eval()
+        torch.onnx.export(
+            policy,
+            (torch.zeros(4, self.model.obs_dim),),
+            str(path),
+            input_names=["obs"],
+            output_names=["actions"],
+            dynamic_shapes=({0: torch.export.Dim("batch")},),
+            dynamo=True,
+            external_data=False,
+            verbose=False,
+        )
+        probe = torch.randn(64, self.model.obs_dim, generator=torch.Generator().manual_seed(0)) * 3.0
+        (onnx_actions,) = ort.InferenceSession(str(path)).run(None, {"obs": probe.numpy()})
         with torch.no_grad():
-            torch.onnx.export(
-                policy,
-                (torch.zeros(1, self.model.obs_dim),),
-                str(path),
-                input_names=["obs"],
-                output_names=["actions"],
-                dynamic_axes={"obs": {0: "batch"}, "actions": {0: "batch"}},
-                dynamo=False,
-            )
+            error = float((torch.from_numpy(onnx_actions) - policy(probe)).abs().max())
+        if error > atol:
+            raise RuntimeError(f"ONNX export {path}: onnxruntime differs from torch by {error:.3g} (> {atol:g})")
+        return error

@@ -21,8 +21,8 @@ def _main(cfg: DictConfig) -> None:
         print(f"locomimic-export: error: {e}", file=sys.stderr)
         sys.exit(2)
     out = Path(cfg.output) if cfg.output else Path(cfg.run_dir) / "policy.onnx"
-    path = runner.export_onnx(out)
-    print(f"exported {path} (onnxruntime matches torch within 1e-5)")
+    runner.export_onnx(out)
+    print(f"exported {out} (onnxruntime matches torch within 1e-5)")
 
 
 def main() -> None:

@@ -54,7 +54,8 @@ def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = 
         print(f"[locomimic] resumed from {checkpoint} at iteration {runner.current_iteration}", flush=True)
     runner.learn(int(cfg.iterations))
     if cfg.export_onnx:
-        path = runner.export_onnx(run_dir / "policy.onnx")
+        path = run_dir / "policy.onnx"
+        runner.export_onnx(path)  # every runner checks onnxruntime against torch (1e-5)
         print(f"[locomimic] exported {path}", flush=True)
     return run_dir
 

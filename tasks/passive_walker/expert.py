@@ -107,6 +107,10 @@ class WalkerExpert:
 
     def reset(self, env_ids: torch.Tensor | None = None) -> None:
         """Right leg swinging, knees extended, for ``env_ids`` (indices or a bool mask; all when None)."""
+        if env_ids is not None and env_ids.dtype == torch.bool:  # masked: no host sync
+            self.swing_leg.masked_fill_(env_ids, RIGHT)
+            self.knee_target.masked_fill_(env_ids.unsqueeze(-1), 0.0)
+            return
         ids = slice(None) if env_ids is None else env_ids
         self.swing_leg[ids] = RIGHT
         self.knee_target[ids] = 0.0

@@ -1,1 +1,28 @@
-"""tracking."""
+"""G1 whole-body motion tracking (BeyondMimic-style), registered as ``Tracking-Flat-G1`` and variants."""
+
+from locomimic.registry import register_task
+from locomimic.tasks.tracking.agents import tracking_ppo_cfg
+from locomimic.tasks.tracking.tracking_env_cfg import (
+    TrackingEnvCfg,
+    tracking_no_state_estimation_cfg,
+    tracking_play_cfg,
+)
+
+register_task(
+    "Tracking-Flat-G1",
+    TrackingEnvCfg,
+    agents={"ppo": tracking_ppo_cfg},
+    description="Unitree G1 tracks a motion clip (default: the embedded walk) on flat ground; actor 160, critic 286.",
+)
+register_task(
+    "Tracking-Flat-G1-NoStateEstimation",
+    tracking_no_state_estimation_cfg,
+    agents={"ppo": tracking_ppo_cfg},
+    description="Tracking-Flat-G1 without the anchor position error and base linear velocity in the actor (154).",
+)
+register_task(
+    "Tracking-Flat-G1-Play",
+    tracking_play_cfg,
+    agents={"ppo": tracking_ppo_cfg},
+    description="Tracking-Flat-G1 for viewing: 4 worlds from the clip start, no noise or pushes, reference ghost.",
+)
