@@ -1,0 +1,18 @@
+# locomimic-eval run_dir=runs/<task>/<agent>/<run> [num_envs=64] [episodes=64] [seed=0] [noise=false] [pushes=false]
+run_dir: ???
+checkpoint: null
+num_envs: 64
+episodes: null        # null: one full episode per env
+seed: 0
+noise: false          # observation noise (off: the policy sees clean observations)
+pushes: false         # interval push events
+sampling: start       # motion commands: start | uniform | adaptive | null (the run's own)
+device: auto
+output: null          # default: <run_dir>/eval.json
+defaults:
+  - _self_
+  - override hydra/job_logging: disabled
+  - override hydra/hydra_logging: disabled
+hydra:
+  output_subdir: null
+  run: {dir: .}

@@ -1,0 +1,125 @@
+"""Deployment export of tracking policies: ONNX plus the metadata G1 stacks built on mjlab / BeyondMimic read.
+
+``locomimic.export.env_metadata`` already gives the joint names, gains, action scale and
+observation names; this adds the motion side (``anchor_body_name``, ``body_names``) and replaces the
+default joint pose of world 0, which the ``default_joint_pos`` startup event shifted, by the nominal one.
+:func:`export_policy_with_motion` also bakes one clip's reference into the model (input ``time_step``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from locomimic.tasks.tracking.mdp.commands import MotionCommand
+
+
+def motion_command_of(env) -> MotionCommand | None:
+    """The env's first motion command term, or None when it has none."""
+    for name in env.command_manager.term_names:
+        term = env.command_manager.get_term(name)
+        if isinstance(term, MotionCommand):
+            return term
+    return None
+
+
+def tracking_metadata(env) -> dict[str, Any]:
+    """Metadata of a tracking env, to merge over ``env_metadata(env)`` (see :meth:`PpoRunner.export_onnx`)."""
+    from locomimic.managers import JointPositionAction
+
+    meta: dict[str, Any] = {}
+    for name in env.action_manager.term_names:
+        term = env.action_manager.get_term(name)
+        if isinstance(term, JointPositionAction):
+            entity = env.scene[term.cfg.entity_name]
+            nominal = dict(zip(entity.joint_names, entity.default_joint_pos_list))
+            meta["default_joint_pos"] = [nominal[j] for j in term.joint_names]
+    cmd = motion_command_of(env)
+    if cmd is not None:
+        meta["anchor_body_name"] = cmd.anchor_body_name
+        meta["body_names"] = cmd.body_names
+        meta["motion_files"] = [p.name for p in cmd.motion_files]
+    return meta
+
+
+def export_tracking_policy(runner, env, path: str | Path) -> Path:
+    """Export ``runner``'s policy on ``env`` to ONNX with the tracking metadata (parity-checked against
+    onnxruntime); for runners whose ``export_onnx`` takes ``metadata`` (PPO)."""
+    return runner.export_onnx(path, metadata=tracking_metadata(env))
+
+
+# ---------------------------------------------------------------------- the motion baked in
+MOTION_OUTPUTS = ("joint_pos", "joint_vel", "body_pos_w", "body_quat_w", "body_lin_vel_w", "body_ang_vel_w")
+
+
+class PolicyWithMotion(torch.nn.Module):
+    """``(obs [B, D], time_step [B, 1]) -> actions, then the reference at frame time_step`` of one clip.
+
+    ``time_step`` is the clip's frame index (clamped to the clip); the reference bodies are the
+    command's tracked bodies in its order, world frame, quaternions wxyz — BeyondMimic's deployment
+    interface, so the robot needs no motion file of its own.
+    """
+
+    def __init__(self, policy: torch.nn.Module, cmd: MotionCommand, clip: int = 0):
+        super().__init__()
+        self.policy = policy
+        lib = cmd.motion
+        start, count = int(lib.frame_offsets[clip]), int(lib.num_frames[clip])
+        frames = slice(start, start + count)
+        bodies = torch.tensor(lib.body_indices(cmd.body_names))
+        self.register_buffer("joint_pos", lib.joint_pos[frames].detach().cpu().clone())
+        self.register_buffer("joint_vel", lib.joint_vel[frames].detach().cpu().clone())
+        for name in MOTION_OUTPUTS[2:]:
+            self.register_buffer(name, getattr(lib, name)[frames][:, bodies].detach().cpu().clone())
+        self.num_frames = count
+
+    def forward(self, obs: torch.Tensor, time_step: torch.Tensor):
+        idx = time_step.reshape(-1).long().clamp(0, self.num_frames - 1)
+        return (self.policy(obs), *(getattr(self, name)[idx] for name in MOTION_OUTPUTS))
+
+
+def export_policy_with_motion(runner, env, path: str | Path, clip: int = 0, atol: float = 1e-5) -> Path:
+    """Export a PPO runner's policy with clip ``clip`` baked in; onnxruntime is checked on every output."""
+    import numpy as np
+    import onnx
+    import onnxruntime as ort
+
+    from locomimic.export import env_metadata
+    from locomimic.export.onnx import _format
+
+    cmd = motion_command_of(env)
+    if cmd is None:
+        raise ValueError(f"export_policy_with_motion: {type(env.cfg).__name__} has no motion command")
+    policy = runner.alg.get_policy()
+    module = PolicyWithMotion(policy.as_onnx(verbose=False), cmd, clip).eval()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    names = ["actions", *MOTION_OUTPUTS]
+    dummy = (torch.zeros(1, policy.obs_dim), torch.zeros(1, 1))
+    torch.onnx.export(
+        module, dummy, str(path), input_names=["obs", "time_step"], output_names=names, opset_version=18,
+        dynamic_axes={n: {0: "batch"} for n in ["obs", "time_step", *names]}, dynamo=False,
+    )
+    model = onnx.load(str(path))
+    meta = {**env_metadata(env), **tracking_metadata(env), "motion_fps": float(cmd.motion.fps[clip]),
+            "motion_num_frames": module.num_frames}
+    for key, value in meta.items():
+        entry = model.metadata_props.add()
+        entry.key, entry.value = key, _format(value)
+    onnx.checker.check_model(model)
+    onnx.save(model, str(path))
+
+    obs = torch.cat([runner.env.get_observations()[g] for g in policy.obs_groups], dim=-1)[:8].cpu().float()
+    steps = torch.linspace(0, module.num_frames + 5, obs.shape[0]).round().unsqueeze(-1)
+    with torch.no_grad():
+        expected = [t.numpy() for t in module(obs, steps)]
+    got = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"]).run(
+        names, {"obs": obs.numpy(), "time_step": steps.numpy()}
+    )
+    for name, a, b in zip(names, got, expected):
+        err = float(np.abs(a - b).max())
+        if err > atol:
+            raise AssertionError(f"ONNX export {path}: output {name!r} differs from torch by {err:.3g} (> {atol})")
+    return path

@@ -1,0 +1,317 @@
+"""The motion command: the reference the robot tracks, read from a motion clip at each world's clock.
+
+Every world has its own clip and motion time. :meth:`MotionCommand._update` advances the time by
+the env step and refreshes the reference; a world whose clip has run out restarts at a new start
+point (its robot re-initialized from the reference there, as BeyondMimic does, so an episode can
+outlast a clip). On reset the robot is written to the reference at a sampled start, plus noise.
+
+Frames: ``*_w`` quantities are world frame. The *anchor* is one body (the torso) whose pose the
+policy sees relative to the robot's. The *relative* reference (``body_pos_relative_w``,
+``body_quat_relative_w``) is the reference re-expressed around the robot's current anchor: turned
+by the heading difference of the two anchors and shifted to the robot anchor's ``x, y`` (keeping
+the reference height), so body tracking rewards ignore global drift.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import torch
+
+from locomimic.managers.command_manager import CommandTerm
+from locomimic.managers.manager_term_config import CommandTermCfg
+from locomimic.motions import MotionFormatError, MotionLibrary, MotionState
+from locomimic.tasks.tracking.mdp.sampling import MotionSampler
+from locomimic.utils import math as lm
+
+_POSE_KEYS = ("x", "y", "z", "roll", "pitch", "yaw")
+
+TRACKED_BODY_NAMES: tuple[str, ...] = (
+    "pelvis",
+    "left_hip_roll_link", "left_knee_link", "left_ankle_roll_link",
+    "right_hip_roll_link", "right_knee_link", "right_ankle_roll_link",
+    "torso_link",
+    "left_shoulder_roll_link", "left_elbow_link", "left_wrist_yaw_link",
+    "right_shoulder_roll_link", "right_elbow_link", "right_wrist_yaw_link",
+)
+"""BeyondMimic's 14 tracked G1 bodies."""
+
+
+class MotionCommand(CommandTerm):
+    cfg: MotionCommandCfg
+    error_units = {
+        "error_anchor_pos": "m", "error_anchor_rot": "rad", "error_body_pos": "m", "error_body_rot": "rad",
+        "error_body_lin_vel": "m/s", "error_body_ang_vel": "rad/s",
+        "error_joint_pos": "rad", "error_joint_vel": "rad/s",
+    }
+    """Units of :meth:`tracking_errors` (body errors are means over the tracked bodies, joint errors over joints)."""
+
+    def __init__(self, cfg: MotionCommandCfg, env):
+        super().__init__(cfg, env)
+        self.robot = env.scene[cfg.entity_name]
+        names = self.robot.body_names
+        owner = f"commands: MotionCommandCfg (entity {cfg.entity_name!r})"
+        missing = [n for n in (cfg.anchor_body_name, *cfg.body_names) if n not in names]
+        if missing:
+            raise ValueError(f"{owner}: bodies {missing} are not in the robot (bodies: {names})")
+        self.body_names = list(cfg.body_names)
+        self.anchor_body_name = cfg.anchor_body_name
+        root = names[0]
+        motion_bodies = list(dict.fromkeys((root, cfg.anchor_body_name, *cfg.body_names)))
+        self.motion_files = _motion_files(cfg, env)
+        self.motion = MotionLibrary(
+            self.motion_files, self.device, joint_names=self.robot.joint_names, body_names=motion_bodies
+        )
+        dev = self.device
+        idx = lambda xs: torch.tensor(xs, dtype=torch.long, device=dev)  # noqa: E731
+        self._robot_body_ids = idx([names.index(n) for n in cfg.body_names])  # into the robot's bodies
+        self._robot_anchor_id = names.index(cfg.anchor_body_name)
+        self._motion_body_ids = idx(self.motion.body_indices(cfg.body_names))  # into the motion's bodies
+        self._motion_anchor_id = self.motion.body_indices([cfg.anchor_body_name])[0]
+        self._motion_root_id = self.motion.body_indices([root])[0]
+        self.sampler = MotionSampler(
+            self.motion.durations, self.motion.weights, cfg.sampling_mode, cfg.adaptive_bin_s,
+            cfg.adaptive_kernel_size, cfg.adaptive_lambda, cfg.adaptive_uniform_ratio, cfg.adaptive_alpha,
+        )
+        n = self.num_envs
+        self.clip_ids = torch.zeros(n, dtype=torch.long, device=dev)
+        self.motion_time = torch.zeros(n, device=dev)
+        """Seconds since the start of each world's clip."""
+        self.ref: MotionState = self.motion.state_at(self.clip_ids, self.motion_time)
+        """The reference at ``motion_time``, every motion body (see :attr:`body_pos_w` for the tracked ones)."""
+        self._pose_lo, self._pose_hi = _ranges(cfg.pose_range, dev)
+        self._vel_lo, self._vel_hi = _ranges(cfg.velocity_range, dev)
+        for key in (*self.error_units, "sampling_entropy"):
+            self.metrics[key] = torch.zeros(n, device=dev)
+
+    # ------------------------------------------------------------------ the command and the reference
+    @property
+    def command(self) -> torch.Tensor:
+        """Reference joint positions and velocities, ``[N, 2 J]``."""
+        return torch.cat((self.ref.joint_pos, self.ref.joint_vel), dim=-1)
+
+    @property
+    def joint_pos(self) -> torch.Tensor:  # [N, J]
+        return self.ref.joint_pos
+
+    @property
+    def joint_vel(self) -> torch.Tensor:  # [N, J]
+        return self.ref.joint_vel
+
+    @property
+    def root_pos_w(self) -> torch.Tensor:  # [N, 3] the reference's root (floating base) body
+        return self.ref.body_pos_w[:, self._motion_root_id]
+
+    @property
+    def root_quat_w(self) -> torch.Tensor:  # [N, 4]
+        return self.ref.body_quat_w[:, self._motion_root_id]
+
+    @property
+    def anchor_pos_w(self) -> torch.Tensor:  # [N, 3]
+        return self.ref.body_pos_w[:, self._motion_anchor_id]
+
+    @property
+    def anchor_quat_w(self) -> torch.Tensor:  # [N, 4]
+        return self.ref.body_quat_w[:, self._motion_anchor_id]
+
+    @property
+    def body_pos_w(self) -> torch.Tensor:  # [N, B, 3]
+        return self.ref.body_pos_w[:, self._motion_body_ids]
+
+    @property
+    def body_quat_w(self) -> torch.Tensor:  # [N, B, 4]
+        return self.ref.body_quat_w[:, self._motion_body_ids]
+
+    @property
+    def body_lin_vel_w(self) -> torch.Tensor:  # [N, B, 3]
+        return self.ref.body_lin_vel_w[:, self._motion_body_ids]
+
+    @property
+    def body_ang_vel_w(self) -> torch.Tensor:  # [N, B, 3]
+        return self.ref.body_ang_vel_w[:, self._motion_body_ids]
+
+    def _alignment(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Shift ``[N, 1, 3]`` and heading turn ``[N, 1, 4]`` taking the reference anchor to the robot's."""
+        shift = torch.cat((self.robot_anchor_pos_w[:, :2], self.anchor_pos_w[:, 2:]), dim=-1)
+        turn = lm.yaw_quat(lm.quat_mul(self.robot_anchor_quat_w, lm.quat_conjugate(self.anchor_quat_w)))
+        return shift.unsqueeze(1), turn.unsqueeze(1)
+
+    @property
+    def body_pos_relative_w(self) -> torch.Tensor:
+        """Reference body positions around the robot's anchor, ``[N, B, 3]``."""
+        shift, turn = self._alignment()
+        offset = self.body_pos_w - self.anchor_pos_w.unsqueeze(1)
+        return shift + lm.quat_apply(turn.expand(-1, offset.shape[1], -1), offset)
+
+    @property
+    def body_quat_relative_w(self) -> torch.Tensor:
+        """Reference body orientations turned by the anchors' heading difference, ``[N, B, 4]``."""
+        _, turn = self._alignment()
+        quat = self.body_quat_w
+        return lm.quat_mul(turn.expand(-1, quat.shape[1], -1), quat)
+
+    # ------------------------------------------------------------------ the robot's side
+    @property
+    def robot_anchor_pos_w(self) -> torch.Tensor:  # [N, 3]
+        return self.robot.data.body_pos_w[:, self._robot_anchor_id]
+
+    @property
+    def robot_anchor_quat_w(self) -> torch.Tensor:  # [N, 4]
+        return self.robot.data.body_quat_w[:, self._robot_anchor_id]
+
+    @property
+    def robot_body_pos_w(self) -> torch.Tensor:  # [N, B, 3]
+        return self.robot.data.body_pos_w[:, self._robot_body_ids]
+
+    @property
+    def robot_body_quat_w(self) -> torch.Tensor:  # [N, B, 4]
+        return self.robot.data.body_quat_w[:, self._robot_body_ids]
+
+    @property
+    def robot_body_lin_vel_w(self) -> torch.Tensor:  # [N, B, 3]
+        return self.robot.data.body_lin_vel_w[:, self._robot_body_ids]
+
+    @property
+    def robot_body_ang_vel_w(self) -> torch.Tensor:  # [N, B, 3]
+        return self.robot.data.body_ang_vel_w[:, self._robot_body_ids]
+
+    @property
+    def sampling_probabilities(self) -> torch.Tensor:
+        """``[num_bins]`` distribution of episode start bins (see :class:`MotionSampler`)."""
+        return self.sampler.probabilities()
+
+    # ------------------------------------------------------------------ the clock
+    def compute(self, dt: float) -> None:
+        """Metrics, then the clock; the motion command never resamples on a timer."""
+        self._update_metrics()
+        self._update(dt)
+
+    def _update(self, dt: float) -> None:
+        self.sampler.step()
+        self.motion_time += dt
+        ended = self.motion_time > self.motion.durations[self.clip_ids]
+        if self.cfg.restart_at_motion_end:
+            self._start(ended)
+            # a restarted robot was moved after the env's kinematics pass: redo it (all worlds, no sync)
+            self.env.sim.forward()
+        else:
+            self.motion_time.copy_(torch.minimum(self.motion_time, self.motion.durations[self.clip_ids]))
+            self.ref = self.motion.state_at(self.clip_ids, self.motion_time)
+
+    def _resample(self, env_mask: torch.Tensor) -> None:
+        """On reset: count the failures among ``env_mask`` at their motion time, then start anew."""
+        failed = env_mask & self.env.termination_manager.terminated
+        self.sampler.record_failures(self.clip_ids, self.motion_time, failed)
+        self._start(env_mask)
+
+    def _start(self, env_mask: torch.Tensor) -> None:
+        """New start points for ``env_mask``; the robot there is set to the reference plus noise."""
+        clip_ids, times = self.sampler.sample(self.num_envs)
+        self.clip_ids.copy_(torch.where(env_mask, clip_ids, self.clip_ids))
+        self.motion_time.copy_(torch.where(env_mask, times, self.motion_time))
+        self.ref = self.motion.state_at(self.clip_ids, self.motion_time)
+        self._write_robot_state(env_mask)
+
+    def _write_robot_state(self, env_mask: torch.Tensor) -> None:
+        n, dev, ref = self.num_envs, self.device, self.ref
+        pose = torch.rand(n, 6, device=dev) * (self._pose_hi - self._pose_lo) + self._pose_lo
+        vel = torch.rand(n, 6, device=dev) * (self._vel_hi - self._vel_lo) + self._vel_lo
+        root = self._motion_root_id
+        pos = self.root_pos_w + pose[:, :3]
+        quat = lm.quat_mul(lm.quat_from_euler_xyz(pose[:, 3], pose[:, 4], pose[:, 5]), self.root_quat_w)
+        lin_vel = ref.body_lin_vel_w[:, root] + vel[:, :3]
+        ang_vel = ref.body_ang_vel_w[:, root] + vel[:, 3:]
+        data = self.robot.data
+        data.write_root_state(pos, quat, lin_vel, ang_vel, env_mask)
+        lo, hi = self.cfg.joint_position_range
+        joint_pos = ref.joint_pos + torch.rand_like(ref.joint_pos) * (hi - lo) + lo
+        limits = data.soft_joint_pos_limits
+        joint_pos = torch.maximum(torch.minimum(joint_pos, limits[..., 1]), limits[..., 0])
+        data.write_joint_state(joint_pos, ref.joint_vel, env_mask)
+
+    # ------------------------------------------------------------------ metrics
+    def tracking_errors(self) -> dict[str, torch.Tensor]:
+        """Per-world tracking errors ``[N]``: positions [m], angles [rad], velocities [m/s, rad/s]."""
+        data = self.robot.data
+        return {
+            "error_anchor_pos": (self.anchor_pos_w - self.robot_anchor_pos_w).norm(dim=-1),
+            "error_anchor_rot": lm.quat_error_magnitude(self.anchor_quat_w, self.robot_anchor_quat_w),
+            "error_body_pos": (self.body_pos_relative_w - self.robot_body_pos_w).norm(dim=-1).mean(-1),
+            "error_body_rot": lm.quat_error_magnitude(self.body_quat_relative_w, self.robot_body_quat_w).mean(-1),
+            "error_body_lin_vel": (self.body_lin_vel_w - self.robot_body_lin_vel_w).norm(dim=-1).mean(-1),
+            "error_body_ang_vel": (self.body_ang_vel_w - self.robot_body_ang_vel_w).norm(dim=-1).mean(-1),
+            "error_joint_pos": (self.joint_pos - data.joint_pos).abs().mean(-1),
+            "error_joint_vel": (self.joint_vel - data.joint_vel).abs().mean(-1),
+        }
+
+    def _update_metrics(self) -> None:
+        for key, value in self.tracking_errors().items():
+            self.metrics[key].copy_(value)
+        self.metrics["sampling_entropy"].copy_(self.sampler.entropy().expand(self.num_envs))
+
+
+def _motion_files(cfg: MotionCommandCfg, env) -> list[Path]:
+    """The command's motion files: its own, else the env config's ``motion_file``, else the embedded walk."""
+    files = cfg.motion_file if cfg.motion_file is not None else getattr(env.cfg, "motion_file", None)
+    if files is None:
+        from locomimic.motions.synth import default_walk_clip_path
+
+        files = default_walk_clip_path()
+    files = [files] if isinstance(files, (str, Path)) else list(files)
+    paths = [Path(f).expanduser() for f in files]
+    for p in paths:
+        if p.suffix.lower() == ".csv":
+            raise MotionFormatError(
+                f"motion_file={str(p)!r}: the tracking task reads NPZ clips; convert the CSV first "
+                f"(locomimic-motion convert, or locomimic.motions.convert_csv)"
+            )
+        if not p.is_file():
+            raise MotionFormatError(f"motion_file={str(p)!r}: no such file")
+    return paths
+
+
+def _ranges(ranges: dict[str, tuple[float, float]], device) -> tuple[torch.Tensor, torch.Tensor]:
+    unknown = set(ranges) - set(_POSE_KEYS)
+    if unknown:
+        raise ValueError(f"MotionCommandCfg: unknown range keys {sorted(unknown)}; expected some of {_POSE_KEYS}")
+    lo = torch.tensor([ranges.get(k, (0.0, 0.0))[0] for k in _POSE_KEYS], device=device)
+    hi = torch.tensor([ranges.get(k, (0.0, 0.0))[1] for k in _POSE_KEYS], device=device)
+    return lo, hi
+
+
+@dataclass(kw_only=True)
+class MotionCommandCfg(CommandTermCfg):
+    class_type: type = MotionCommand
+    entity_name: str = "robot"
+    motion_file: str | list[str] | None = None
+    """NPZ clip(s); None: the env config's ``motion_file``, else the embedded synthesized walk."""
+    anchor_body_name: str = "torso_link"
+    body_names: tuple[str, ...] = TRACKED_BODY_NAMES
+    """Tracked bodies, in the order of the body observations and rewards."""
+    pose_range: dict[str, tuple[float, float]] = field(
+        default_factory=lambda: {"x": (-0.05, 0.05), "y": (-0.05, 0.05), "z": (-0.01, 0.01),
+                                 "roll": (-0.1, 0.1), "pitch": (-0.1, 0.1), "yaw": (-0.2, 0.2)}
+    )
+    """Reset noise on the root pose [m, rad]: offset in the world frame, rotation applied on the left."""
+    velocity_range: dict[str, tuple[float, float]] = field(
+        default_factory=lambda: {"x": (-0.5, 0.5), "y": (-0.5, 0.5), "z": (-0.2, 0.2),
+                                 "roll": (-0.52, 0.52), "pitch": (-0.52, 0.52), "yaw": (-0.78, 0.78)}
+    )
+    """Reset noise on the root velocity [m/s, rad/s], world frame."""
+    joint_position_range: tuple[float, float] = (-0.1, 0.1)
+    """Reset noise on the joint positions [rad] (then clamped to the soft limits)."""
+    restart_at_motion_end: bool = True
+    """A world whose clip ends restarts at a new start point; False holds the last frame instead."""
+    sampling_mode: Literal["adaptive", "uniform", "start"] = "adaptive"
+    adaptive_bin_s: float = 1.0
+    """Width of the adaptive sampling bins [s] (each clip is split evenly into about this width)."""
+    adaptive_kernel_size: int = 3
+    """A failure raises its own bin and the ``kernel_size - 1`` bins before it."""
+    adaptive_lambda: float = 0.8
+    """Decay of the smoothing kernel per bin of distance."""
+    adaptive_uniform_ratio: float = 0.1
+    """Share of the uniform distribution in the adaptive one."""
+    adaptive_alpha: float = 0.001
+    """Moving-average rate (per env step) of the failure counts."""

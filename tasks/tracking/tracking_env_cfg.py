@@ -1,0 +1,234 @@
+"""G1 whole-body motion tracking on flat ground (BeyondMimic as reimplemented by mjlab; LocoMimic report §2).
+
+Observation groups (Table 5): ``policy`` 160 = command 58, anchor pose error 3 + 6, base velocities
+3 + 3, joints 29 + 29, last action 29 (noisy); ``critic`` 286 = the same without noise plus the
+tracked bodies' positions 14 x 3 and orientations 14 x 6 in the robot's anchor frame. Rewards
+(Table 6) and their weights are in :attr:`TrackingEnvCfg.rewards`; the env scales every term by the
+step dt, so a perfect 10 s episode returns ``(0.5 + 0.5 + 4 x 1.0) x 10 = 50``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import mujoco
+import torch
+
+from locomimic import mdp
+from locomimic.envs import ManagerBasedRlEnvCfg
+from locomimic.managers import (
+    CommandTermCfg,
+    EventTermCfg,
+    JointPositionActionCfg,
+    ObservationGroupCfg,
+    ObservationTermCfg,
+    RewardTermCfg,
+    TerminationTermCfg,
+    UniformNoiseCfg,
+)
+from locomimic.robots.unitree_g1 import ACTION_SCALE, FOOT_GEOM_NAMES, G1_ENTITY_CFG, g1_spec
+from locomimic.scene import EntityCfg, InitialStateCfg, SceneCfg
+from locomimic.sim import SimulationCfg
+from locomimic.tasks.tracking import mdp as tmdp
+
+COMMAND = "motion"
+END_EFFECTOR_BODY_NAMES = (
+    "left_ankle_roll_link", "right_ankle_roll_link", "left_wrist_yaw_link", "right_wrist_yaw_link",
+)
+PUSH_VELOCITY_RANGE = {
+    "x": (-0.5, 0.5), "y": (-0.5, 0.5), "z": (-0.2, 0.2),
+    "roll": (-0.52, 0.52), "pitch": (-0.52, 0.52), "yaw": (-0.78, 0.78),
+}
+
+_CMD = {"command_name": COMMAND}
+
+
+def _noise(x: float) -> UniformNoiseCfg:
+    return UniformNoiseCfg(n_min=-x, n_max=x)
+
+
+def _tracking(func, weight: float, std: float) -> RewardTermCfg:
+    """A Gaussian tracking kernel ``exp(-err / std**2)`` of the motion command."""
+    return RewardTermCfg(func=func, weight=weight, params={**_CMD, "std": std})
+
+
+def tracking_observations(state_estimation: bool = True) -> dict[str, ObservationGroupCfg]:
+    """The actor (``policy``) and critic groups; without state estimation the actor lacks the
+    anchor position error and the base linear velocity (quantities a real robot cannot measure)."""
+
+    def terms(noisy: bool, privileged: bool) -> dict[str, ObservationTermCfg | None]:
+        n = _noise if noisy else (lambda x: None)
+        out: dict[str, ObservationTermCfg | None] = {
+            "command": ObservationTermCfg(func=mdp.generated_commands, params=dict(_CMD)),
+            "motion_anchor_pos_b": ObservationTermCfg(func=tmdp.motion_anchor_pos_b, params=dict(_CMD), noise=n(0.25)),
+            "motion_anchor_ori_b": ObservationTermCfg(func=tmdp.motion_anchor_ori_b, params=dict(_CMD), noise=n(0.05)),
+        }
+        if privileged:
+            out["body_pos"] = ObservationTermCfg(func=tmdp.robot_body_pos_b, params=dict(_CMD))
+            out["body_ori"] = ObservationTermCfg(func=tmdp.robot_body_ori_b, params=dict(_CMD))
+        out |= {
+            "base_lin_vel": ObservationTermCfg(func=mdp.base_lin_vel, noise=n(0.5)),
+            "base_ang_vel": ObservationTermCfg(func=mdp.base_ang_vel, noise=n(0.2)),
+            "joint_pos": ObservationTermCfg(func=mdp.joint_pos_rel, noise=n(0.01)),
+            "joint_vel": ObservationTermCfg(func=mdp.joint_vel_rel, noise=n(0.5)),
+            "actions": ObservationTermCfg(func=mdp.last_action),
+        }
+        return out
+
+    policy = terms(noisy=True, privileged=False)
+    if not state_estimation:
+        policy["motion_anchor_pos_b"] = None
+        policy["base_lin_vel"] = None
+    return {
+        "policy": ObservationGroupCfg(terms=policy, enable_corruption=True),
+        "critic": ObservationGroupCfg(terms=terms(noisy=False, privileged=True)),
+    }
+
+
+def g1_spec_with_sole_priority() -> mujoco.MjSpec:
+    """The bare G1 whose soles take precedence in contacts (MuJoCo geom priority 1).
+
+    Without it a contact's friction is the larger of the two geoms', so the terrain's 1.0 would hide
+    every randomized sole friction below 1.0.
+    """
+    spec = g1_spec(with_actuators=False)
+    for name in (n for side in FOOT_GEOM_NAMES for n in side):
+        spec.geom(name).priority = 1
+    return spec
+
+
+TRACKING_G1_CFG = dataclasses.replace(G1_ENTITY_CFG, spec_fn=g1_spec_with_sole_priority)
+"""The G1 of this task: the project's G1 with sole contact priority (for the friction randomization)."""
+
+
+class check_observation_dims:
+    """Event (``reset``): on the first reset, fail unless the observation groups have ``expected`` widths.
+
+    The observation manager is built after the events, so the check waits for the first reset,
+    which every caller (``env.reset()``, the rsl-rl adapter) does right after construction.
+    """
+
+    def __init__(self, cfg, env):
+        self._checked = False
+
+    def __call__(self, env, env_mask: torch.Tensor, expected: dict[str, int]) -> None:
+        if self._checked:
+            return
+        got = env.observation_manager.group_dims
+        wrong = {g: (got.get(g), d) for g, d in expected.items() if got.get(g) != d}
+        if wrong:
+            detail = "; ".join(
+                f"group {g!r} has {have} dims, expected {want} ({env.observation_manager.term_dims.get(g)})"
+                for g, (have, want) in wrong.items()
+            )
+            raise ValueError(f"{type(env.cfg).__name__}: observation widths do not add up: {detail}")
+        self._checked = True
+
+
+@dataclass(kw_only=True)
+class TrackingEnvCfg(ManagerBasedRlEnvCfg):
+    motion_file: str | list[str] | None = None
+    """Motion clip(s) (NPZ) to track; None: the embedded synthesized walk (made and cached on first use)."""
+    scene: SceneCfg = field(default_factory=lambda: SceneCfg(num_envs=4096, entities={"robot": TRACKING_G1_CFG}))
+    sim: SimulationCfg = field(default_factory=lambda: SimulationCfg(timestep=0.005))
+    decimation: int = 4
+    episode_length_s: float = 10.0
+    commands: dict[str, CommandTermCfg | None] = field(default_factory=lambda: {COMMAND: tmdp.MotionCommandCfg()})
+    observations: dict[str, ObservationGroupCfg | None] = field(default_factory=tracking_observations)
+    actions: dict = field(
+        default_factory=lambda: {"joint_pos": JointPositionActionCfg(joint_names=(".*",), scale=dict(ACTION_SCALE))}
+    )
+    rewards: dict[str, RewardTermCfg | None] = field(
+        default_factory=lambda: {
+            "motion_global_anchor_pos": _tracking(tmdp.motion_anchor_pos_exp, weight=0.5, std=0.3),
+            "motion_global_anchor_ori": _tracking(tmdp.motion_anchor_ori_exp, weight=0.5, std=0.4),
+            "motion_body_pos": _tracking(tmdp.motion_body_pos_exp, weight=1.0, std=0.3),
+            "motion_body_ori": _tracking(tmdp.motion_body_ori_exp, weight=1.0, std=0.4),
+            "motion_body_lin_vel": _tracking(tmdp.motion_body_lin_vel_exp, weight=1.0, std=1.0),
+            "motion_body_ang_vel": _tracking(tmdp.motion_body_ang_vel_exp, weight=1.0, std=3.14),
+            "action_rate_l2": RewardTermCfg(func=mdp.action_rate_l2, weight=-0.1),
+            "joint_limit": RewardTermCfg(func=mdp.joint_pos_limits, weight=-10.0),
+            "self_contacts": RewardTermCfg(func=tmdp.self_contacts, weight=-0.1, params={"force_threshold": 1.0}),
+        }
+    )
+    terminations: dict[str, TerminationTermCfg | None] = field(
+        default_factory=lambda: {
+            "time_out": TerminationTermCfg(func=mdp.time_out, time_out=True),
+            "anchor_pos": TerminationTermCfg(func=tmdp.bad_anchor_height, params={**_CMD, "threshold": 0.25}),
+            "anchor_ori": TerminationTermCfg(func=tmdp.bad_anchor_ori, params={**_CMD, "threshold": 0.8}),
+            "ee_body_pos": TerminationTermCfg(
+                func=tmdp.bad_body_height, params={**_CMD, "threshold": 0.25, "body_names": END_EFFECTOR_BODY_NAMES}
+            ),
+        }
+    )
+    events: dict[str, EventTermCfg | None] = field(
+        default_factory=lambda: {
+            "push_robot": EventTermCfg(
+                func=mdp.push_by_setting_velocity, mode="interval", interval_range_s=(1.0, 3.0),
+                params={"velocity_range": dict(PUSH_VELOCITY_RANGE)},
+            ),
+            "foot_friction": EventTermCfg(
+                func=mdp.randomize_field, mode="startup",
+                params={"field": "geom_friction", "names": (r".*_foot\d_collision",), "operation": "abs",
+                        "columns": (0,), "ranges": (0.3, 1.6)},
+            ),
+            "torso_com": EventTermCfg(
+                func=mdp.randomize_field, mode="startup",
+                params={"field": "body_ipos", "names": ("torso_link",), "operation": "add",
+                        "ranges": ((-0.025, 0.025), (-0.05, 0.05), (-0.05, 0.05))},
+            ),
+            "default_joint_pos": EventTermCfg(
+                func=tmdp.offset_default_joint_pos, mode="startup", params={"position_range": (-0.01, 0.01)}
+            ),
+            "check_observation_dims": EventTermCfg(
+                func=check_observation_dims, mode="reset", params={"expected": {"policy": 160, "critic": 286}}
+            ),
+        }
+    )
+
+
+def tracking_no_state_estimation_cfg() -> TrackingEnvCfg:
+    """The actor without the anchor position error and base linear velocity (154 dims)."""
+    cfg = TrackingEnvCfg(observations=tracking_observations(state_estimation=False))
+    cfg.events["check_observation_dims"].params["expected"] = {"policy": 154, "critic": 286}
+    return cfg
+
+
+# ---------------------------------------------------------------------- play: the reference as a ghost
+GHOST_RGBA = (0.35, 0.65, 1.0, 0.35)
+
+
+def ghost_spec() -> mujoco.MjSpec:
+    """The G1 as a see-through, non-colliding, weightless ghost (no actuators) for showing the reference."""
+    spec = g1_spec(with_actuators=False)
+    for geom in spec.geoms:
+        geom.contype, geom.conaffinity = 0, 0
+        geom.material = ""
+        geom.rgba = GHOST_RGBA if geom.group != 3 else (0.0, 0.0, 0.0, 0.0)
+    for body in spec.bodies:
+        body.gravcomp = 1.0
+    for sensor in list(spec.sensors):
+        spec.delete(sensor)
+    return spec
+
+
+def tracking_play_cfg() -> TrackingEnvCfg:
+    """Few worlds from the clip's start, no noise, no pushes, and the reference drawn as a ghost.
+
+    The ghost is a second G1 entity with collisions off and gravity compensation; an event writes its
+    root pose and joints from the reference after every env step (so physics never moves it for long).
+    The actor's observations and the robot's model are the training task's, so its policies play here.
+    """
+    cfg = TrackingEnvCfg()
+    cfg.scene.num_envs = 4
+    cfg.scene.entities["ghost"] = EntityCfg(
+        spec_fn=ghost_spec, init_state=InitialStateCfg(pos=G1_ENTITY_CFG.init_state.pos)
+    )
+    cfg.observations["policy"].enable_corruption = False
+    cfg.events["push_robot"] = None
+    cfg.events["ghost"] = EventTermCfg(
+        func=tmdp.write_ghost_state, mode="interval", interval_range_s=(0.0, 0.0), params={"command_name": COMMAND}
+    )
+    cfg.commands[COMMAND].sampling_mode = "start"
+    return cfg

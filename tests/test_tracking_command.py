@@ -1,0 +1,252 @@
+"""The motion command: reset onto the reference, reset noise, the clock, the relative reference,
+adaptive start sampling, motion files, and the play ghost."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+import torch
+
+import locomimic
+from locomimic.motions import MotionFormatError, convert_csv, load_npz, save_npz
+from locomimic.motions.synth import default_walk_clip_path
+from locomimic.registry import get_task
+from locomimic.tasks.tracking.mdp import MotionSampler
+from locomimic.utils import math as lm
+
+LAFAN_CSV = "data/motions/lafan1_g1_dance1_subject2.csv"
+
+
+def tracking_cfg(quiet: bool = True, **command):
+    cfg = get_task("Tracking-Flat-G1").env_cfg()
+    motion = cfg.commands["motion"]
+    if quiet:
+        motion.pose_range, motion.velocity_range, motion.joint_position_range = {}, {}, (0.0, 0.0)
+        cfg.events["default_joint_pos"] = None
+        cfg.events["push_robot"] = None
+    for key, value in command.items():
+        setattr(motion, key, value)
+    return cfg
+
+
+@pytest.fixture(scope="module")
+def env():
+    env = locomimic.make("Tracking-Flat-G1", num_envs=4, cfg=tracking_cfg())
+    env.reset()
+    return env
+
+
+def test_reset_puts_the_robot_on_the_reference(env):
+    env.reset()
+    cmd = env.command_manager.get_term("motion")
+    data = env.scene["robot"].data
+    assert cmd.command.shape == (4, 58)
+    torch.testing.assert_close(data.root_pos_w, cmd.root_pos_w, atol=1e-6, rtol=0)
+    assert (lm.quat_error_magnitude(data.root_quat_w, cmd.root_quat_w) < 1e-4).all()
+    torch.testing.assert_close(data.joint_pos, cmd.joint_pos, atol=1e-6, rtol=0)
+    torch.testing.assert_close(data.joint_vel, cmd.joint_vel, atol=1e-6, rtol=0)
+    # every tracked body follows (up to the clip's interpolation between frames)
+    torch.testing.assert_close(cmd.robot_body_pos_w, cmd.body_pos_w, atol=2e-4, rtol=0)
+    assert (lm.quat_error_magnitude(cmd.robot_body_quat_w, cmd.body_quat_w) < 1e-3).all()
+    # on the reference the relative reference is the reference itself
+    torch.testing.assert_close(cmd.body_pos_relative_w, cmd.body_pos_w, atol=1e-5, rtol=0)
+
+
+def test_reset_noise_stays_in_its_ranges():
+    env = locomimic.make("Tracking-Flat-G1", num_envs=8, cfg=tracking_cfg(quiet=False))
+    env.reset()
+    cmd = env.command_manager.get_term("motion")
+    data = env.scene["robot"].data
+    dpos = (data.root_pos_w - cmd.root_pos_w).abs()
+    assert (dpos <= torch.tensor([0.05, 0.05, 0.01]) + 1e-6).all() and (dpos[:, 0] > 0).all()
+    tilt = lm.quat_error_magnitude(data.root_quat_w, cmd.root_quat_w)
+    assert (tilt > 0).all() and (tilt <= (0.1**2 + 0.1**2 + 0.2**2) ** 0.5 + 1e-5).all()
+    dq = (data.joint_pos - cmd.joint_pos).abs()
+    limits = data.soft_joint_pos_limits
+    assert (dq <= 0.1 + 1e-6).all() and dq.max() > 0.05
+    assert ((data.joint_pos >= limits[..., 0] - 1e-6) & (data.joint_pos <= limits[..., 1] + 1e-6)).all()
+    dv = (data.root_lin_vel_w - cmd.ref.body_lin_vel_w[:, 0]).abs()
+    assert (dv <= torch.tensor([0.5, 0.5, 0.2]) + 1e-5).all() and dv.max() > 0.1
+
+
+def test_clock_advances_and_restarts_at_the_clip_end():
+    env = locomimic.make("Tracking-Flat-G1", num_envs=2, cfg=tracking_cfg(sampling_mode="start"))
+    env.reset()
+    cmd = env.command_manager.get_term("motion")
+    assert (cmd.motion_time == 0).all()
+    env.step(torch.zeros(2, 29))
+    torch.testing.assert_close(cmd.motion_time, torch.full((2,), env.step_dt))
+    duration = float(cmd.motion.durations[0])
+    cmd.motion_time[1] = duration - 0.5 * env.step_dt
+    env.step(torch.zeros(2, 29))
+    torch.testing.assert_close(cmd.motion_time, torch.tensor([2 * env.step_dt, 0.0]))
+    # the restarted world was put back on the reference at its new start, kinematics included
+    data = env.scene["robot"].data
+    torch.testing.assert_close(data.root_pos_w[1], cmd.root_pos_w[1], atol=1e-6, rtol=0)
+    torch.testing.assert_close(cmd.robot_body_pos_w[1], cmd.body_pos_w[1], atol=2e-4, rtol=0)
+
+
+def test_holding_the_last_frame_instead():
+    env = locomimic.make("Tracking-Flat-G1", num_envs=1, cfg=tracking_cfg(sampling_mode="start", restart_at_motion_end=False))
+    env.reset()
+    cmd = env.command_manager.get_term("motion")
+    cmd.motion_time[0] = float(cmd.motion.durations[0]) - 0.001
+    env.step(torch.zeros(1, 29))
+    assert float(cmd.motion_time[0]) == pytest.approx(float(cmd.motion.durations[0]))
+
+
+def test_relative_reference_follows_the_robot_heading_and_position(env):
+    env.reset()
+    cmd = env.command_manager.get_term("motion")
+    data = env.scene["robot"].data
+    turn = lm.quat_from_angle_axis(torch.full((4,), 1.2), torch.tensor([[0.0, 0.0, 1.0]]).expand(4, 3))
+    data.write_root_state(lm.quat_apply(turn, data.root_pos_w) + torch.tensor([0.5, -1.0, 0.0]),
+                          lm.quat_mul(turn, data.root_quat_w))
+    env.sim.forward()
+    # the robot is the reference moved rigidly by a heading turn and a horizontal shift: the relative
+    # reference moves with it
+    # reference, up to how closely the robot sat on it before the move (clip interpolation: ~1e-4)
+    torch.testing.assert_close(cmd.body_pos_relative_w, cmd.robot_body_pos_w, atol=1e-3, rtol=0)
+    assert (lm.quat_error_magnitude(cmd.body_quat_relative_w, cmd.robot_body_quat_w) < 2e-3).all()
+    far = (cmd.body_pos_w - cmd.robot_body_pos_w).norm(dim=-1)
+    assert far.mean() > 0.3  # while the world-frame reference stayed behind
+
+
+# ---------------------------------------------------------------------- start sampling
+def test_sampler_bins_and_uniform_modes():
+    s = MotionSampler(torch.tensor([10.0, 2.5]), torch.tensor([1.0, 1.0]), mode="uniform")
+    assert s.num_bins == 10 + 3
+    torch.testing.assert_close(s.probabilities().sum(), torch.tensor(1.0))
+    torch.testing.assert_close(s.probabilities()[:10], torch.full((10,), 0.05))  # half the mass per clip
+    clips, times = s.sample(4000)
+    assert ((times >= 0) & (times <= torch.tensor([10.0, 2.5])[clips])).all()
+    assert abs(float((clips == 1).float().mean()) - 0.5) < 0.05
+    torch.testing.assert_close(s.bin_of(torch.tensor([0, 0, 1, 1]), torch.tensor([0.0, 9.99, 0.9, 2.5])),
+                               torch.tensor([0, 9, 11, 12]))
+    start = MotionSampler(torch.tensor([10.0]), torch.tensor([1.0]), mode="start")
+    assert (start.sample(16)[1] == 0).all()
+    with pytest.raises(ValueError, match="sampling_mode"):
+        MotionSampler(torch.tensor([10.0]), torch.tensor([1.0]), mode="random")
+
+
+def test_adaptive_sampling_shifts_toward_failing_bins():
+    s = MotionSampler(torch.tensor([10.0]), torch.tensor([1.0]), mode="adaptive", kernel_size=3,
+                      kernel_lambda=0.5, uniform_ratio=0.1, alpha=0.01)
+    torch.testing.assert_close(s.probabilities(), torch.full((10,), 0.1))
+    assert float(s.entropy()) == pytest.approx(1.0)
+    clips = torch.zeros(8, dtype=torch.long)
+    times = torch.tensor([6.5, 6.2, 6.9, 6.1, 2.0, 3.0, 8.5, 0.5])
+    failed = torch.tensor([True, True, True, True, False, False, False, False])
+    s.record_failures(clips, times, failed)
+    s.step()
+    p = s.probabilities()
+    # all failures in bin 6; the kernel gives bins 5 and 4 (earlier starts) 1/2 and 1/4 of its weight
+    expected = 0.9 * torch.tensor([0, 0, 0, 0, 0.25, 0.5, 1.0, 0, 0, 0]) / 1.75 + 0.01
+    torch.testing.assert_close(p, expected)
+    assert p[6] > 0.1 and p[7] == pytest.approx(0.01)
+    assert float(s.entropy()) < 0.8
+    _, start = s.sample(2000)
+    assert float(((start >= 6) & (start < 7)).float().mean()) > 0.4
+    # the kernel stays within a clip: a failure at the start of clip 1 raises no bin of clip 0
+    two = MotionSampler(torch.tensor([3.0, 3.0]), torch.tensor([1.0, 1.0]), mode="adaptive", kernel_size=3)
+    two.record_failures(torch.tensor([1]), torch.tensor([0.5]), torch.tensor([True]))
+    two.step()
+    q = two.probabilities()
+    assert q[3] > 0.5 and (q[:3] == q[4:].min()).all()
+    # failures fade with the moving average, but the ranking remains
+    for _ in range(100):
+        s.step()
+    assert s.failures[6] == pytest.approx(0.01 * 4 * 0.99**100, rel=1e-4)
+
+
+def test_failures_in_the_env_raise_their_bin(env):
+    cmd = env.command_manager.get_term("motion")
+    env.reset()
+    cmd.sampler.failures.zero_()
+    uniform = 1.0 / cmd.sampler.num_bins
+    mask = torch.tensor([True, True, False, False])
+    cmd.motion_time[:] = torch.tensor([5.5, 5.7, 5.5, 1.0])
+    env.termination_manager.terminated[:] = torch.tensor([True, True, True, False])  # world 2 is not resetting
+    cmd.reset(mask)
+    cmd.compute(env.step_dt)
+    p = cmd.sampling_probabilities
+    # bin 5 failed; the default kernel (3 bins, lambda 0.8) also raises bins 4 and 3 before it
+    assert p[5] > p[4] > p[3] > 2 * uniform and p[1] < uniform and p[6] < uniform
+    cmd.compute(env.step_dt)  # metrics are taken before the clock (and the moving average) advance
+    assert float(cmd.metrics["sampling_entropy"][0]) < 0.9
+    env.termination_manager.terminated.zero_()
+    cmd.sampler.failures.zero_()
+
+
+# ---------------------------------------------------------------------- motion files
+def test_motion_file_of_the_env_config(tmp_path):
+    clip = load_npz(default_walk_clip_path())
+    short = dataclasses.replace(clip, **{f: getattr(clip, f)[:101] for f in
+                                         ("joint_pos", "joint_vel", "body_pos_w", "body_quat_w", "body_lin_vel_w", "body_ang_vel_w")})
+    path = save_npz(short, tmp_path / "short.npz")
+    cfg = tracking_cfg()
+    cfg.motion_file = str(path)
+    env = locomimic.make("Tracking-Flat-G1", num_envs=2, cfg=cfg)
+    cmd = env.command_manager.get_term("motion")
+    assert float(cmd.motion.durations[0]) == pytest.approx(2.0)
+    assert cmd.sampler.num_bins == 2
+
+    cfg.motion_file = str(tmp_path / "walk.csv")
+    (tmp_path / "walk.csv").write_text("0\n")
+    with pytest.raises(MotionFormatError, match="convert the CSV first"):
+        locomimic.make("Tracking-Flat-G1", num_envs=1, cfg=cfg)
+    cfg.motion_file = str(tmp_path / "missing.npz")
+    with pytest.raises(MotionFormatError, match="missing.npz.*no such file"):
+        locomimic.make("Tracking-Flat-G1", num_envs=1, cfg=cfg)
+
+
+def test_lafan1_clip_tracks_from_its_start(tmp_path, shared_dir):
+    csv = shared_dir / LAFAN_CSV
+    if not csv.is_file():
+        pytest.skip(f"{csv} is absent")
+    path = tmp_path / "dance.npz"
+    convert_csv(csv, path)
+    cfg = tracking_cfg(sampling_mode="start")
+    cfg.motion_file = str(path)
+    env = locomimic.make("Tracking-Flat-G1", num_envs=2, cfg=cfg)
+    env.reset()
+    cmd = env.command_manager.get_term("motion")
+    assert float(cmd.motion.durations[0]) > 100 and cmd.sampler.num_bins > 100
+    data = env.scene["robot"].data
+    torch.testing.assert_close(data.root_pos_w, cmd.root_pos_w, atol=1e-6, rtol=0)
+    limits = data.soft_joint_pos_limits  # the dance may reach past the soft limits; reset clamps it
+    torch.testing.assert_close(data.joint_pos, torch.maximum(torch.minimum(cmd.joint_pos, limits[..., 1]), limits[..., 0]))
+
+
+def test_bad_body_names_fail_at_start_up():
+    cfg = tracking_cfg(body_names=("pelvis", "left_hand_link"))
+    with pytest.raises(ValueError, match="left_hand_link"):
+        locomimic.make("Tracking-Flat-G1", num_envs=1, cfg=cfg)
+
+
+# ---------------------------------------------------------------------- play
+def test_play_variant_draws_the_reference_as_a_ghost():
+    env = locomimic.make("Tracking-Flat-G1-Play", num_envs=2)
+    assert env.cfg.events["push_robot"] is None and not env.cfg.observations["policy"].enable_corruption
+    env.reset()
+    for _ in range(3):
+        env.step(torch.zeros(2, 29))
+    cmd = env.command_manager.get_term("motion")
+    ghost = env.scene["ghost"]
+    model = env.scene.mj_model
+    assert all(model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0 for g in ghost.geom_ids)
+    assert ghost.actuator_ids == []
+    qpos = env.sim.data.qpos
+    torch.testing.assert_close(qpos[:, ghost.data.joint_qpos_adr], cmd.joint_pos)
+    torch.testing.assert_close(qpos[:, ghost.root_qpos_adr : ghost.root_qpos_adr + 3], cmd.root_pos_w)
+    assert env.observation_dims == {"policy": 160, "critic": 286}
+
+
+def test_reset_noise_rotation_is_yaw_pitch_roll():
+    # quat_from_euler_xyz (used for the reset pose noise) is q_z(yaw) q_y(pitch) q_x(roll)
+    roll, pitch, yaw = torch.tensor([0.3, -1.0]), torch.tensor([-0.2, 0.4]), torch.tensor([1.1, 3.0])
+    axis = lambda i: torch.eye(3)[i].expand(2, 3)  # noqa: E731
+    expected = lm.quat_mul(lm.quat_from_angle_axis(yaw, axis(2)),
+                           lm.quat_mul(lm.quat_from_angle_axis(pitch, axis(1)), lm.quat_from_angle_axis(roll, axis(0))))
+    torch.testing.assert_close(lm.quat_from_euler_xyz(roll, pitch, yaw), expected)
