@@ -1,5 +1,7 @@
 # locomimic-play run_dir=runs/<task>/<agent>/<run> [num_envs=4] [steps=500] [video=play.mp4]
+# task=Tracking-Flat-G1-Play plays a tracking policy with the reference shown as a ghost
 run_dir: ???
+task: null            # default: the run's own task
 checkpoint: null
 num_envs: 4
 steps: 500

@@ -58,12 +58,12 @@ def test_onnx_metadata_lists_the_joints_in_actuator_order_with_their_gains(run):
     assert meta["command_names"] == "motion"
 
 
-def test_tracking_export_adds_the_motion_side(run, tmp_path):
+def test_plain_export_carries_the_motion_side(run, tmp_path):
     from locomimic.cli.common import load_run
-    from locomimic.tasks.tracking.export import export_tracking_policy
 
     env, runner, _ = load_run(run, device="cpu", num_envs=2)
-    path = export_tracking_policy(runner, env, tmp_path / "deploy.onnx")  # parity-checked inside
+    path = tmp_path / "deploy.onnx"
+    runner.export_onnx(path)  # parity-checked inside
     meta = read_metadata(path)
     assert meta["anchor_body_name"] == "torso_link"
     assert meta["body_names"].split(",") == list(TRACKED_BODY_NAMES)

@@ -164,7 +164,7 @@ def make_runner(env, agent_cfg: dict, log_dir, device: str, logger_cfg: dict):
 
 
 def load_run(run_dir: str | Path, device: str = "auto", num_envs: int | None = None, checkpoint: str | None = None,
-             env_overrides: dict | None = None):
+             env_overrides: dict | None = None, task: str | None = None):
     """Rebuild the env and runner of a finished run and load its checkpoint: ``(env, runner, resolved)``."""
     from locomimic.envs import ManagerBasedRlEnv
     from locomimic.rl import latest_checkpoint
@@ -174,7 +174,7 @@ def load_run(run_dir: str | Path, device: str = "auto", num_envs: int | None = N
     if not cfg_path.is_file():
         raise ConfigError(f"run_dir={str(run_dir)!r}: no config.yaml (is this a locomimic run folder?)")
     resolved = yaml.safe_load(cfg_path.read_text())
-    spec = get_task(resolved["task"])
+    spec = get_task(task or resolved["task"])  # e.g. a play variant of the trained task
     env_cfg = spec.env_cfg()
     over = dict(resolved.get("env_overrides", {}))
     over.update(env_overrides or {})

@@ -38,7 +38,9 @@ def _main(cfg: DictConfig) -> None:
     from locomimic.cli.common import ConfigError, load_run
 
     try:
-        env, runner, _ = load_run(cfg.run_dir, device=cfg.device, num_envs=cfg.num_envs, checkpoint=cfg.checkpoint)
+        env, runner, _ = load_run(
+            cfg.run_dir, device=cfg.device, num_envs=cfg.num_envs, checkpoint=cfg.checkpoint, task=cfg.task
+        )
     except ConfigError as e:
         print(f"locomimic-play: error: {e}", file=sys.stderr)
         sys.exit(2)
@@ -48,3 +50,7 @@ def _main(cfg: DictConfig) -> None:
 
 def main() -> None:
     _main()
+
+
+if __name__ == "__main__":
+    main()

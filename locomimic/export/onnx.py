@@ -16,13 +16,13 @@ import torch
 from torch import nn
 
 
-def _format(value: Any) -> str:
+def format_metadata(value: Any) -> str:
     if isinstance(value, (list, tuple)):
-        return ",".join(_format(v) for v in value)
+        return ",".join(format_metadata(v) for v in value)
     if isinstance(value, float):
         return repr(float(value))
     if isinstance(value, torch.Tensor):
-        return _format(value.detach().cpu().flatten().tolist())
+        return format_metadata(value.detach().cpu().flatten().tolist())
     return str(value)
 
 
@@ -60,7 +60,7 @@ def export_onnx(
     model = onnx.load(str(tmp))
     for key, value in (metadata or {}).items():
         entry = model.metadata_props.add()
-        entry.key, entry.value = key, _format(value)
+        entry.key, entry.value = key, format_metadata(value)
     onnx.checker.check_model(model)
     onnx.save(model, str(tmp))
     tmp.replace(path)
@@ -100,12 +100,18 @@ def env_metadata(env) -> dict[str, Any]:
         if isinstance(term, JointPositionAction):
             model = env.scene.mj_model
             ids = term.ctrl_ids.tolist()
+            entity = env.scene[term.cfg.entity_name]
+            nominal = dict(zip(entity.joint_names, entity.default_joint_pos_list))  # not a randomized world's
             meta["joint_names"] = term.joint_names
             meta["joint_stiffness"] = [float(model.actuator_gainprm[i, 0]) for i in ids]
             meta["joint_damping"] = [float(-model.actuator_biasprm[i, 2]) for i in ids]
-            meta["default_joint_pos"] = term.offset[0]
+            meta["default_joint_pos"] = [nominal[j] for j in term.joint_names]
             meta["action_scale"] = term.scale
     meta["action_names"] = meta.get("joint_names", [f"action_{i}" for i in range(env.num_actions)])
     meta["command_names"] = env.command_manager.term_names
     meta["step_dt"] = float(env.step_dt)
+    for name in env.command_manager.term_names:  # e.g. the motion command's anchor and body names
+        extra = getattr(env.command_manager.get_term(name), "export_metadata", None)
+        if callable(extra):
+            meta.update(extra())
     return meta

@@ -1,15 +1,16 @@
-"""Deployment export of tracking policies: ONNX plus the metadata G1 stacks built on mjlab / BeyondMimic read.
+"""Deployment export of tracking policies with the motion reference baked in.
 
-``locomimic.export.env_metadata`` already gives the joint names, gains, action scale and
-observation names; this adds the motion side (``anchor_body_name``, ``body_names``) and replaces the
-default joint pose of world 0, which the ``default_joint_pos`` startup event shifted, by the nominal one.
-:func:`export_policy_with_motion` also bakes one clip's reference into the model (input ``time_step``).
+The plain export (``locomimic-export``, ``runner.export_onnx``) already carries the metadata G1
+stacks built on mjlab / BeyondMimic read: ``locomimic.export.env_metadata`` gives joint names,
+gains, nominal default pose, action scale and observation names, and picks up
+``anchor_body_name`` / ``body_names`` from :meth:`MotionCommand.export_metadata`.
+:func:`export_policy_with_motion` adds a model with input ``time_step`` that also returns one clip's
+reference at that frame.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import torch
 
@@ -23,31 +24,6 @@ def motion_command_of(env) -> MotionCommand | None:
         if isinstance(term, MotionCommand):
             return term
     return None
-
-
-def tracking_metadata(env) -> dict[str, Any]:
-    """Metadata of a tracking env, to merge over ``env_metadata(env)`` (see :meth:`PpoRunner.export_onnx`)."""
-    from locomimic.managers import JointPositionAction
-
-    meta: dict[str, Any] = {}
-    for name in env.action_manager.term_names:
-        term = env.action_manager.get_term(name)
-        if isinstance(term, JointPositionAction):
-            entity = env.scene[term.cfg.entity_name]
-            nominal = dict(zip(entity.joint_names, entity.default_joint_pos_list))
-            meta["default_joint_pos"] = [nominal[j] for j in term.joint_names]
-    cmd = motion_command_of(env)
-    if cmd is not None:
-        meta["anchor_body_name"] = cmd.anchor_body_name
-        meta["body_names"] = cmd.body_names
-        meta["motion_files"] = [p.name for p in cmd.motion_files]
-    return meta
-
-
-def export_tracking_policy(runner, env, path: str | Path) -> Path:
-    """Export ``runner``'s policy on ``env`` to ONNX with the tracking metadata (parity-checked against
-    onnxruntime); for runners whose ``export_onnx`` takes ``metadata`` (PPO)."""
-    return runner.export_onnx(path, metadata=tracking_metadata(env))
 
 
 # ---------------------------------------------------------------------- the motion baked in
@@ -87,7 +63,7 @@ def export_policy_with_motion(runner, env, path: str | Path, clip: int = 0, atol
     import onnxruntime as ort
 
     from locomimic.export import env_metadata
-    from locomimic.export.onnx import _format
+    from locomimic.export.onnx import format_metadata
 
     cmd = motion_command_of(env)
     if cmd is None:
@@ -103,11 +79,11 @@ def export_policy_with_motion(runner, env, path: str | Path, clip: int = 0, atol
         dynamic_axes={n: {0: "batch"} for n in ["obs", "time_step", *names]}, dynamo=False,
     )
     model = onnx.load(str(path))
-    meta = {**env_metadata(env), **tracking_metadata(env), "motion_fps": float(cmd.motion.fps[clip]),
+    meta = {**env_metadata(env), "motion_fps": float(cmd.motion.fps[clip]),
             "motion_num_frames": module.num_frames}
     for key, value in meta.items():
         entry = model.metadata_props.add()
-        entry.key, entry.value = key, _format(value)
+        entry.key, entry.value = key, format_metadata(value)
     onnx.checker.check_model(model)
     onnx.save(model, str(path))
 

@@ -131,7 +131,11 @@ class TrackingEnvCfg(ManagerBasedRlEnvCfg):
     motion_file: str | list[str] | None = None
     """Motion clip(s) (NPZ) to track; None: the embedded synthesized walk (made and cached on first use)."""
     scene: SceneCfg = field(default_factory=lambda: SceneCfg(num_envs=4096, entities={"robot": TRACKING_G1_CFG}))
-    sim: SimulationCfg = field(default_factory=lambda: SimulationCfg(timestep=0.005))
+    # physics as mjlab's G1 tracking task (dt 0.005, 10 / 20 solver iterations, 35 contacts, 250 rows),
+    # so the two frameworks are benchmarked on the same work
+    sim: SimulationCfg = field(
+        default_factory=lambda: SimulationCfg(timestep=0.005, iterations=10, ls_iterations=20, nconmax=35, njmax=250)
+    )
     decimation: int = 4
     episode_length_s: float = 10.0
     commands: dict[str, CommandTermCfg | None] = field(default_factory=lambda: {COMMAND: tmdp.MotionCommandCfg()})

@@ -41,6 +41,14 @@ TRACKED_BODY_NAMES: tuple[str, ...] = (
 
 class MotionCommand(CommandTerm):
     cfg: MotionCommandCfg
+
+    def export_metadata(self) -> dict:
+        """What a deployment stack needs besides the joints: picked up by ``locomimic.export.env_metadata``."""
+        return {
+            "anchor_body_name": self.anchor_body_name,
+            "body_names": list(self.body_names),
+            "motion_files": [p.name for p in self.motion_files],
+        }
     error_units = {
         "error_anchor_pos": "m", "error_anchor_rot": "rad", "error_body_pos": "m", "error_body_rot": "rad",
         "error_body_lin_vel": "m/s", "error_body_ang_vel": "rad/s",

@@ -1,0 +1,107 @@
+"""The ``PassiveWalker`` task: walk down the virtual slope as far as possible in 10 s without falling.
+
+* Physics at 1 ms (the model's timestep), control at 200 Hz (decimation 5, the expert's rate).
+* Observation ``policy``: the robot's 11-D layout with slot 0 (``slide_x``) zeroed (see
+  :func:`~locomimic.tasks.passive_walker.mdp.walker_obs`); ``expert``: the FSM's targets for the same
+  state, for demonstrations and the imitation loss (the policy never sees it).
+* Actions: the three joint targets in ``ACTION_JOINT_NAMES`` order (hip [rad], left_knee, right_knee
+  [m]), scale 1 and no offset, so the action IS the PD target, clipped to ``ACTION_LIMITS``. One
+  action term per joint: the term order fixes the action order whatever the actuator order
+  (the actuators follow the joint order left_knee, hip, right_knee), and each gets its own clip.
+* Reward: forward progress of the step, ``x_t+1 - x_t`` [m] (times ``rewards.progress.weight``,
+  the reward scale).
+* Terminations: torso centre below 0.5 m or |torso pitch| > 0.8 rad; time-out after 10 s.
+* Reset: the initial state with the 0.75 m/s launch push, plus small noise on speed, hip angle
+  and pitch rate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from locomimic import mdp
+from locomimic.envs import ManagerBasedRlEnvCfg
+from locomimic.managers import (
+    EventTermCfg,
+    JointPositionActionCfg,
+    ObservationGroupCfg,
+    ObservationTermCfg,
+    RewardTermCfg,
+    TerminationTermCfg,
+)
+from locomimic.robots.passive_walker import (
+    ACTION_JOINT_NAMES,
+    ACTION_LIMITS,
+    WALKER_ENTITY_CFG,
+    WALKER_GRAVITY,
+    WALKER_TIMESTEP,
+)
+from locomimic.scene import SceneCfg, SceneEntityCfg
+from locomimic.sim import SimulationCfg
+from locomimic.tasks.passive_walker import mdp as walker_mdp
+from locomimic.tasks.passive_walker.expert import FALL_HEIGHT, FALL_PITCH
+
+CONTROL_DECIMATION = 5
+"""Physics steps per env step: 5 x 1 ms = 200 Hz, the expert's control rate."""
+
+
+def _actions() -> dict:
+    return {
+        name: JointPositionActionCfg(joint_names=(name,), scale=1.0, use_default_offset=False, clip=(-lim, lim))
+        for name, lim in zip(ACTION_JOINT_NAMES, ACTION_LIMITS)
+    }
+
+
+@dataclass(kw_only=True)
+class PassiveWalkerEnvCfg(ManagerBasedRlEnvCfg):
+    scene: SceneCfg = field(default_factory=lambda: SceneCfg(num_envs=64, entities={"robot": WALKER_ENTITY_CFG}))
+    sim: SimulationCfg = field(
+        default_factory=lambda: SimulationCfg(timestep=WALKER_TIMESTEP, gravity=WALKER_GRAVITY, iterations=4, ls_iterations=8)
+    )
+    decimation: int = CONTROL_DECIMATION
+    episode_length_s: float = 10.0
+    observations: dict = field(
+        default_factory=lambda: {
+            "policy": ObservationGroupCfg(terms={"walker": ObservationTermCfg(func=walker_mdp.walker_obs)}),
+            "expert": ObservationGroupCfg(terms={"targets": ObservationTermCfg(func=walker_mdp.ExpertTargets)}),
+        }
+    )
+    actions: dict = field(default_factory=_actions)
+    rewards: dict = field(
+        default_factory=lambda: {"progress": RewardTermCfg(func=walker_mdp.ForwardProgress, weight=1.0)}
+    )
+    terminations: dict = field(
+        default_factory=lambda: {
+            "time_out": TerminationTermCfg(func=mdp.time_out, time_out=True),
+            "torso_low": TerminationTermCfg(func=mdp.root_height_below, params={"minimum_height": FALL_HEIGHT}),
+            "torso_pitch": TerminationTermCfg(
+                func=mdp.joint_pos_out_of_bounds,
+                params={"bounds": (-FALL_PITCH, FALL_PITCH), "entity_cfg": SceneEntityCfg("robot", joint_names=("torso_pitch",))},
+            ),
+        }
+    )
+    events: dict = field(
+        default_factory=lambda: {
+            "reset_walker": EventTermCfg(
+                func=walker_mdp.reset_walker,
+                mode="reset",
+                params={"speed_range": (-0.1, 0.1), "hip_range": (-0.03, 0.03), "pitch_rate_range": (-0.1, 0.1)},
+            )
+        }
+    )
+
+
+def walker_ppo_cfg() -> dict:
+    """Overrides of ``conf/agent/ppo.yaml``: the write-up's PPO (gamma 0.99, lambda 0.95, clip 0.2,
+    entropy 0.01, lr 1e-3, 128-step rollouts) with a small actor the BC policy loads into."""
+    return {
+        "num_steps_per_env": 128,
+        "save_interval": 25,
+        "obs_groups": {"actor": ["policy"], "critic": ["policy"]},
+        "actor": {"hidden_dims": [96, 96], "activation": "elu", "distribution_cfg": {"init_std": 0.1}},
+        "critic": {"hidden_dims": [96, 96], "activation": "elu"},
+        "algorithm": {
+            "learning_rate": 1e-3, "schedule": "fixed", "gamma": 0.99, "lam": 0.95, "clip_param": 0.2,
+            "entropy_coef": 0.01, "num_learning_epochs": 5, "num_mini_batches": 4,
+        },
+    }
