@@ -369,3 +369,28 @@ def test_runner_trains_and_plans_on_cuda(gpu_device, tmp_path):
     action = runner.act(obs)
     assert action.device.type == "cuda" and action.shape == (64, 2) and torch.isfinite(action).all()
     assert (tmp_path / "model_8.pt").is_file() and runner.export_onnx(tmp_path / "policy.onnx") < 1e-5
+
+
+def test_tdmpc2_learns_the_example_task(single_thread):
+    """Cartpole through the real env: planned episodes last clearly longer than random ones (~1-2 min)."""
+    import locomimic
+
+    def mean_return(act, n: int = 16, steps: int = 250) -> float:
+        env = locomimic.make("Cartpole", num_envs=n).eval_mode()
+        obs, _ = env.reset(seed=123)
+        total, alive = torch.zeros(n), torch.ones(n, dtype=torch.bool)
+        for _ in range(steps):
+            obs, reward, terminated, truncated, _ = env.step(act(obs))
+            total += reward * alive
+            alive &= ~(terminated | truncated)
+        return float(total.mean())
+
+    random_return = mean_return(lambda obs: torch.rand(16, 1) * 2 - 1)
+    torch.manual_seed(0)
+    cfg = small_cfg(batch_size=128, updates_per_collect=8, seed_iterations=20, discount=0.97, tau=0.05, lr=1e-3,
+                    num_samples=64, num_elites=8, log_interval=100)
+    runner = TdMpc2Runner(locomimic.make("Cartpole", num_envs=16), cfg, logger_backend="none")
+    runner.learn(300)
+    planned = mean_return(lambda obs: runner.act(obs))
+    print(f"cartpole: random {random_return:.2f}, TD-MPC2 {planned:.2f}")
+    assert planned > random_return + 1.5
