@@ -104,6 +104,7 @@ def cartpole_ppo_cfg() -> dict:
     """Overrides of the generic PPO config (``conf/agent/ppo.yaml``) for this task."""
     return {
         "num_steps_per_env": 32,
+        "obs_groups": {"actor": ["policy"], "critic": ["policy"]},
         "actor": {"hidden_dims": [32, 32], "distribution_cfg": {"init_std": 0.5}},
         "critic": {"hidden_dims": [32, 32]},
         "algorithm": {"learning_rate": 1e-3, "entropy_coef": 0.0, "num_mini_batches": 2},

@@ -71,6 +71,10 @@ class PendulumHoldEnvCfg(ManagerBasedRlEnvCfg):
 locomimic.register_task(
     "Pendulum-Hold",
     PendulumHoldEnvCfg,
-    agents={"ppo": lambda: {"actor": {"hidden_dims": [32, 32]}, "critic": {"hidden_dims": [32, 32]}}},
+    agents={"ppo": lambda: {
+        "obs_groups": {"actor": ["policy"], "critic": ["policy"]},
+        "actor": {"hidden_dims": [32, 32]},
+        "critic": {"hidden_dims": [32, 32]},
+    }},
     description="Example from docs/tutorial.md: hold a weak pendulum upright.",
 )
