@@ -14,7 +14,7 @@ from tensordict import TensorDict
 
 from locomimic.envs import ManagerBasedRlEnv, RslRlVecEnv
 from locomimic.export import check_onnx_parity, env_metadata, export_onnx
-from locomimic.rl import EpisodeStats, load_checkpoint, save_checkpoint
+from locomimic.rl import EpisodeStats, distributed, load_checkpoint, save_checkpoint
 
 
 def _writer_cfg(backend: str, project: str) -> str | dict:
@@ -24,7 +24,12 @@ def _writer_cfg(backend: str, project: str) -> str | dict:
 
 
 class PpoRunner(OnPolicyRunner):
-    """``OnPolicyRunner`` over a :class:`ManagerBasedRlEnv`, satisfying :class:`locomimic.rl.Runner`."""
+    """``OnPolicyRunner`` over a :class:`ManagerBasedRlEnv`, satisfying :class:`locomimic.rl.Runner`.
+
+    Under ``torchrun`` rsl-rl's PPO averages the gradients, the adaptive learning rate and the observation
+    normalisers over the ranks; :meth:`learn` starts from rank 0's parameters. Ranks other than 0 keep
+    no ``log_dir``: they write, log and print nothing.
+    """
 
     def __init__(
         self,
@@ -40,10 +45,34 @@ class PpoRunner(OnPolicyRunner):
         cfg["logger"] = _writer_cfg(logger_backend, project)
         self.lm_env = env
         self.log_every = int(cfg.pop("log_interval", 1))
-        super().__init__(RslRlVecEnv(env, cfg.pop("clip_actions", None)), cfg, str(log_dir) if log_dir else None, device)
+        rank_device = distributed.init(device)  # join torchrun's process group before rsl-rl reads it
+        if rank_device != str(device):
+            raise ValueError(f"PpoRunner: device {str(device)!r} under torchrun; expected {rank_device!r}")
+        main = distributed.is_main_process()
+        log_dir = str(log_dir) if log_dir and main else None
+        # rsl-rl writes TensorBoard/wandb wherever it gets a log_dir; logger "none" keeps only checkpoints
+        writer_dir = log_dir if logger_backend != "none" else None
+        # rsl-rl prints the networks while building them: once is enough.
+        with contextlib.nullcontext() if main else contextlib.redirect_stdout(io.StringIO()):
+            super().__init__(RslRlVecEnv(env, cfg.pop("clip_actions", None)), cfg, writer_dir, device)
         self.logger.init_logging_writer()
         self.stats = EpisodeStats(env.num_envs, env.device)
         self.log_dir = Path(log_dir) if log_dir else None
+
+    def _configure_multi_gpu(self) -> None:
+        """rsl-rl's multi-GPU fields from locomimic's process group (NCCL on CUDA, gloo on the CPU; rsl-rl
+        would start its own, NCCL only)."""
+        self.gpu_world_size = distributed.world_size()
+        self.gpu_global_rank = distributed.rank()
+        self.gpu_local_rank = distributed.local_rank()
+        self.is_distributed = distributed.is_distributed()
+        self.cfg["multi_gpu"] = None
+        if self.is_distributed:
+            self.cfg["multi_gpu"] = {
+                "global_rank": self.gpu_global_rank,
+                "local_rank": self.gpu_local_rank,
+                "world_size": self.gpu_world_size,
+            }
 
     @property
     def current_iteration(self) -> int:
@@ -55,6 +84,8 @@ class PpoRunner(OnPolicyRunner):
             env.episode_length_buf = torch.randint_like(env.episode_length_buf, high=int(env.max_episode_length))
         obs = env.get_observations().to(self.device)
         alg.train_mode()
+        if self.is_distributed:
+            alg.broadcast_parameters()  # actor, critic and their normalisers from rank 0
         start = self.current_learning_iteration
         steps = self.cfg["num_steps_per_env"]
         for it in range(start, start + num_iterations):
@@ -84,7 +115,8 @@ class PpoRunner(OnPolicyRunner):
                 metrics = self.stats.pop()
                 metrics["perf/steps_per_s"] = steps * env.num_envs / (collect_time + learn_time)
                 self.last_metrics = {**metrics, **{f"loss/{k}": v for k, v in loss_dict.items()}}
-                self._progress(it, start + num_iterations, metrics, collect_time, learn_time)
+                if distributed.is_main_process():
+                    self._progress(it, start + num_iterations, metrics, collect_time, learn_time)
             if self.log_dir is not None and (it + 1) % self.cfg["save_interval"] == 0:
                 self.save(self.log_dir / f"model_{it + 1}.pt")
         if self.log_dir is not None:

@@ -8,6 +8,9 @@ with ``Q'`` the minimum of the two target critics (SAC) or their mean (MeanSAC).
 stops the bootstrap: a transition cut by the time limit (``truncated``) still bootstraps from the true
 next observation. The actor minimises ``alpha * log pi(a|s) - Q(s, a)`` with the same min / mean
 (eq. 5), and alpha follows ``-(log alpha * (log pi + target_entropy)).mean()``.
+
+Under ``torchrun`` every gradient is averaged over the ranks before clipping and stepping, and rsl-rl's
+``EmpiricalNormalization`` pools its batch statistics over the ranks, so all ranks hold the same state.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from torch import nn
 
 from locomimic.agents.sac.config import SacCfg
 from locomimic.agents.sac.networks import Actor, CriticEnsemble, make_target
-from locomimic.rl import Transition
+from locomimic.rl import Transition, distributed
 
 
 def reduce_q(q: torch.Tensor, mean_q: bool) -> torch.Tensor:
@@ -195,6 +198,7 @@ class Sac(nn.Module):
             target_mean = target
         self.critic_optimizer.zero_grad(set_to_none=True)
         loss.backward()
+        distributed.all_reduce_grads(self.critic.parameters())
         self._clip(self.critic)
         self.critic_optimizer.step()
         soft_update(self.critic_target, self.critic, cfg.tau)
@@ -210,6 +214,7 @@ class Sac(nn.Module):
         loss = actor_loss(log_prob, q, alpha, self.cfg.mean_q)
         self.actor_optimizer.zero_grad(set_to_none=True)
         loss.backward()
+        distributed.all_reduce_grads(self.actor.parameters())
         self._clip(self.actor)
         self.actor_optimizer.step()
         metrics = {"loss/actor": loss.detach(), "policy/entropy": -log_prob.detach().mean()}
@@ -217,6 +222,7 @@ class Sac(nn.Module):
             a_loss = alpha_loss(self.log_alpha, log_prob, self.target_entropy)
             self.alpha_optimizer.zero_grad(set_to_none=True)
             a_loss.backward()
+            distributed.all_reduce_grads([self.log_alpha])
             self.alpha_optimizer.step()
             metrics["loss/alpha"] = a_loss.detach()
         metrics["policy/alpha"] = self.log_alpha.detach().exp()

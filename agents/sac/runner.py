@@ -2,6 +2,10 @@
 
 One iteration is ``num_steps_per_iteration`` batched steps of all envs followed by
 ``num_updates_per_iteration`` critic updates (and every ``policy_frequency``-th an actor update).
+
+Under ``torchrun`` each rank collects into its own replay buffer with its own seed; :meth:`SacRunner.learn`
+starts every rank from rank 0's networks and :class:`Sac` averages every gradient over the ranks, so the
+networks stay identical. Only rank 0 prints, logs and checkpoints.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from locomimic.agents.sac.algorithm import Sac
 from locomimic.agents.sac.buffer import ReplayBuffer
 from locomimic.agents.sac.config import SacCfg
 from locomimic.agents.sac.export import DeterministicPolicy, export_policy_onnx
-from locomimic.rl import Collector, MetricLogger, load_checkpoint, save_checkpoint
+from locomimic.rl import Collector, MetricLogger, distributed, load_checkpoint, save_checkpoint
 
 
 class SacRunner:
@@ -42,7 +46,7 @@ class SacRunner:
         self.env = env
         self.cfg = cfg
         self.device = torch.device(device)
-        self.log_dir = Path(log_dir) if log_dir is not None else None
+        self.log_dir = Path(log_dir) if log_dir is not None and distributed.is_main_process() else None
         dims = env.observation_dims
         if cfg.actor_obs_group not in dims:
             raise ValueError(
@@ -50,7 +54,8 @@ class SacRunner:
             )
         critic_group = cfg.critic_obs_group if cfg.critic_obs_group in dims else cfg.actor_obs_group
 
-        torch.manual_seed(cfg.seed)
+        seed = distributed.rank_seed(cfg.seed)
+        torch.manual_seed(seed)
         self.alg = Sac(cfg, dims, env.num_actions, critic_group).to(self.device)
         self.buffer = ReplayBuffer(
             cfg.buffer_capacity_per_env,
@@ -61,16 +66,17 @@ class SacRunner:
         )
         # Updates start once the buffer holds this many steps per env (it cannot hold more than capacity).
         self._warmup_steps = max(1, min(cfg.learning_starts * cfg.num_steps_per_iteration, cfg.buffer_capacity_per_env))
-        self.generator = torch.Generator(device=self.device).manual_seed(cfg.seed)
+        self.generator = torch.Generator(device=self.device).manual_seed(seed)
         self.collector = Collector(env)
         self.logger = MetricLogger(self.log_dir, backend=logger_backend, config=cfg.to_dict())
         self.current_iteration = 0
-        print(
-            f"[SacRunner] actor reads {cfg.actor_obs_group!r}, critics read {critic_group!r}; replay buffer "
-            f"{cfg.buffer_capacity_per_env} x {env.num_envs} transitions = "
-            f"{self.buffer.memory_bytes() / 2**20:.1f} MiB on {self.device}",
-            flush=True,
-        )
+        if distributed.is_main_process():
+            print(
+                f"[SacRunner] actor reads {cfg.actor_obs_group!r}, critics read {critic_group!r}; replay buffer "
+                f"{cfg.buffer_capacity_per_env} x {env.num_envs} transitions = "
+                f"{self.buffer.memory_bytes() / 2**20:.1f} MiB on {self.device}",
+                flush=True,
+            )
 
     # --- training ---
     def _random_action(self) -> torch.Tensor:
@@ -102,6 +108,7 @@ class SacRunner:
         total = self.current_iteration + num_iterations
         env_steps = self.env.num_envs * cfg.num_steps_per_iteration
         window = _EpisodeWindow()
+        distributed.broadcast_module(self.alg)
         for it in range(self.current_iteration, total):
             start = time.perf_counter()
             self._collect(it)
@@ -117,7 +124,8 @@ class SacRunner:
             self.current_iteration = it + 1
             self.logger.log(values, self.current_iteration)
             window.add(values)
-            if self.current_iteration % cfg.log_interval == 0 or self.current_iteration == total:
+            due = self.current_iteration % cfg.log_interval == 0 or self.current_iteration == total
+            if due and distributed.is_main_process():
                 self.logger.progress(it, total, values | window.pop())
             if self.log_dir is not None and self.current_iteration % cfg.save_interval == 0:
                 self.save(self.log_dir / f"model_{self.current_iteration}.pt")
@@ -140,7 +148,8 @@ class SacRunner:
             self.alg.load_training_state(state["algorithm"])
         except (KeyError, RuntimeError) as e:
             raise ValueError(f"checkpoint {path} does not match this SAC config / env: {e}") from e
-        self.generator.set_state(state["generator"].cpu())  # generator states are CPU byte tensors
+        if distributed.is_main_process():  # the saved stream is rank 0's: the others keep their own
+            self.generator.set_state(state["generator"].cpu())  # generator states are CPU byte tensors
         self.current_iteration = int(state["iteration"])
 
     # --- deployment ---

@@ -16,6 +16,9 @@ Given a batch of windows (``obs [H+1, B, D]``, ``action [H, B, A]``, ``reward [H
    with the Q weights frozen, where ``S`` is a running 5-95 % percentile range of Q that makes
    ``beta`` independent of the reward scale; again weighted ``rho ** t``.
 4. Polyak update of the target Q ensemble.
+
+Under ``torchrun`` both gradients are averaged over the ranks before clipping, and the Q scale is
+updated from the Q values of all ranks, so every rank takes the same step.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from torch import nn
 from locomimic.agents.tdmpc2.config import TdMpc2Cfg
 from locomimic.agents.tdmpc2.math import soft_ce
 from locomimic.agents.tdmpc2.world_model import WorldModel
+from locomimic.rl import distributed
 
 
 class RunningScale(nn.Module):
@@ -115,6 +119,7 @@ class TdMpc2Agent:
         )
         self.optim.zero_grad(set_to_none=True)
         total_loss.backward()
+        distributed.all_reduce_grads(model.encoder_parameters() + model.model_parameters())
         grad_norm = nn.utils.clip_grad_norm_(model.encoder_parameters() + model.model_parameters(), cfg.grad_clip_norm)
         self.optim.step()
 
@@ -122,11 +127,12 @@ class TdMpc2Agent:
         zs = zs.detach()
         _, pi_action, log_prob = model.pi(zs)
         q = model.Q(zs, pi_action, return_type="avg", detach=True)  # [H + 1, B]
-        self.q_scale.update(q[0])
+        self.q_scale.update(distributed.all_gather_cat(q[0].detach()))
         entropy = -log_prob
         pi_loss = (-(cfg.entropy_coef * entropy + self.q_scale(q)).mean(1) * rho).mean()
         self.pi_optim.zero_grad(set_to_none=True)
         pi_loss.backward()
+        distributed.all_reduce_grads(model.pi_parameters())
         pi_grad_norm = nn.utils.clip_grad_norm_(model.pi_parameters(), cfg.grad_clip_norm)
         self.pi_optim.step()
 

@@ -7,6 +7,11 @@ buffer holds ``max(seed_iterations, horizon)`` steps per env, in a fresh and in 
 Checkpoints (``model_<iteration>.pt``) hold the world model (target Q and obs normaliser
 included), both optimizers, the Q scale and the iteration. The replay buffer is *not* saved:
 a resumed run refills it (planning with the restored model) before updating again.
+
+Under ``torchrun`` each rank plans in its own envs with its own seed into its own buffer; :meth:`learn`
+starts every rank from rank 0's model, the observation normaliser is updated with the states of all
+ranks, and :class:`TdMpc2Agent` averages the gradients, so the model stays identical on every rank.
+Only rank 0 prints, logs and checkpoints.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from locomimic.agents.tdmpc2.buffer import SequenceBuffer
 from locomimic.agents.tdmpc2.config import TdMpc2Cfg
 from locomimic.agents.tdmpc2.planner import MppiPlanner
 from locomimic.agents.tdmpc2.world_model import WorldModel
-from locomimic.rl import Collector, MetricLogger, load_checkpoint, save_checkpoint
+from locomimic.rl import Collector, MetricLogger, distributed, load_checkpoint, save_checkpoint
 
 
 class _PriorPolicy(nn.Module):
@@ -61,10 +66,10 @@ class TdMpc2Runner:
             )
         self.env = env
         self.device = torch.device(device)
-        self.log_dir = Path(log_dir) if log_dir is not None else None
+        self.log_dir = Path(log_dir) if log_dir is not None and distributed.is_main_process() else None
         self.logger_backend = logger_backend
         self.num_envs, self.num_actions = env.num_envs, env.num_actions
-        torch.manual_seed(cfg.seed)
+        torch.manual_seed(distributed.rank_seed(cfg.seed))
         obs_dim = env.observation_dims[cfg.obs_group]
         self.model = WorldModel(cfg, obs_dim, self.num_actions).to(self.device)
         self.agent = TdMpc2Agent(self.model, cfg)
@@ -135,7 +140,7 @@ class TdMpc2Runner:
         group = self.cfg.obs_group
         state = self._collector.obs[group].to(self.device)
         if self.cfg.normalize_obs:
-            self.model.obs_normalizer.update(state)
+            self.model.obs_normalizer.update(distributed.all_gather_cat(state))  # the same on every rank
         t0 = self._clock(timed)
         action = self._collect_action(state)
         act_ms = (self._clock(timed) - t0) * 1e3
@@ -169,6 +174,8 @@ class TdMpc2Runner:
             )
         if self._logger is None:
             self._logger = MetricLogger(self.log_dir, backend=self.logger_backend, config=cfg.to_dict())
+        distributed.broadcast_module(self.model)
+        distributed.broadcast_module(self.agent.q_scale)
         end = self.current_iteration + num_iterations
         sums: dict[str, torch.Tensor] = {}
         num_updates, window_iters, window_start = 0, 0, time.perf_counter()
@@ -200,7 +207,8 @@ class TdMpc2Runner:
                     metrics["perf/updates_per_s"] = updates_now / (t2 - t1)
                 metrics["buffer/steps_per_env"] = float(self.buffer.steps_per_env)
                 self._logger.log(metrics, self.current_iteration)
-                self._logger.progress(it, end, metrics)
+                if distributed.is_main_process():
+                    self._logger.progress(it, end, metrics)
                 sums, num_updates, window_iters, window_start = {}, 0, 0, time.perf_counter()
             if self.log_dir is not None and (self.current_iteration % cfg.save_interval == 0 or self.current_iteration == end):
                 self.save(self.log_dir / f"model_{self.current_iteration}.pt")

@@ -17,27 +17,43 @@ from locomimic.rl import latest_checkpoint
 register_agent_configs()
 
 
-def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = None) -> Path:
-    """Resolve, validate, build and train; returns the run folder."""
-    import torch
+def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = None) -> Path | None:
+    """Resolve, validate, build and train; returns the run folder (``None`` on ranks other than 0).
 
-    from locomimic.cli.common import (
-        ConfigError, latest_run_dir, make_runner, new_run_dir, resolve_device, resolve_run_config,
-    )
-    from locomimic.envs import ManagerBasedRlEnv
+    Under ``torchrun`` every process trains its own env on ``cuda:LOCAL_RANK`` (or the CPU, over gloo)
+    with seed ``seed + rank``; only rank 0 writes the run folder, logs, checkpoints and exports.
+    """
+    from locomimic.cli.common import ConfigError, resolve_device, resolve_run_config
+    from locomimic.rl import distributed
 
     resolved, env_cfg = resolve_run_config(cfg, cli_overrides, agent_choice)
-    device = resolve_device(cfg.device)
+    try:
+        device = distributed.rank_device(resolve_device(cfg.device))
+    except ValueError as e:
+        raise ConfigError(f"device={cfg.device!r}: {e}") from None
+    with distributed.process_group(device) as device:
+        return _train(cfg, resolved, env_cfg, device)
+
+
+def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str) -> Path | None:
+    import torch
+
+    from locomimic.cli.common import ConfigError, latest_run_dir, make_runner, new_run_dir
+    from locomimic.envs import ManagerBasedRlEnv
+    from locomimic.rl import distributed
+
+    main = distributed.is_main_process()
     runner_name = resolved["agent"]["runner"]
     checkpoint = None
-    if cfg.resume:
+    run_dir = None
+    if cfg.resume:  # every rank loads the checkpoint (optimizer state too), so it must be visible to all
         run_dir = Path(cfg.run_dir) if cfg.run_dir else latest_run_dir(cfg.runs_root, cfg.task, runner_name)
         if run_dir is None or not run_dir.is_dir():
             raise ConfigError(f"resume=true: no run of {cfg.task}/{runner_name} under {cfg.runs_root} (or run_dir)")
         checkpoint = latest_checkpoint(run_dir)
         if checkpoint is None:
             raise ConfigError(f"resume=true: {run_dir} holds no model_<iteration>.pt checkpoint")
-    else:
+    elif main:
         run_dir = new_run_dir(resolved)
         with open(run_dir / "config.yaml", "w") as f:
             yaml.safe_dump(resolved, f, sort_keys=False)
@@ -45,19 +61,24 @@ def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = 
 
         with open(run_dir / "env_config.yaml", "w") as f:
             yaml.safe_dump(cfg_to_dict(env_cfg), f, sort_keys=False)
-    print(f"[locomimic] task {cfg.task} | agent {resolved['agent_choice']} | device {device} | run {run_dir}", flush=True)
-    torch.manual_seed(int(cfg.seed))
+    if main:
+        ranks = f" x {distributed.world_size()} ranks" if distributed.is_distributed() else ""
+        agent = resolved["agent_choice"]
+        print(f"[locomimic] task {cfg.task} | agent {agent} | device {device}{ranks} | run {run_dir}", flush=True)
+    env_cfg.seed = distributed.rank_seed(int(cfg.seed))
+    torch.manual_seed(env_cfg.seed)
     env = ManagerBasedRlEnv(env_cfg, device=device)
-    runner = make_runner(env, resolved["agent"], run_dir, device, resolved["logger"])
+    runner = make_runner(env, resolved["agent"], run_dir if main else None, device, resolved["logger"])
     if checkpoint is not None:
         runner.load(checkpoint)
-        print(f"[locomimic] resumed from {checkpoint} at iteration {runner.current_iteration}", flush=True)
+        if main:
+            print(f"[locomimic] resumed from {checkpoint} at iteration {runner.current_iteration}", flush=True)
     runner.learn(int(cfg.iterations))
-    if cfg.export_onnx:
+    if cfg.export_onnx and main:
         path = run_dir / "policy.onnx"
         runner.export_onnx(path)  # every runner checks onnxruntime against torch (1e-5)
         print(f"[locomimic] exported {path}", flush=True)
-    return run_dir
+    return run_dir if main else None
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="train", version_base=None)
