@@ -42,7 +42,8 @@ def test_onnx_export_matches_torch_and_carries_metadata(tmp_path):
     env = locomimic.make("Cartpole", num_envs=8)
     runner = PpoRunner(env, ppo_cfg(num_steps_per_env=8), log_dir=None)
     runner.learn(1)  # normalizer statistics are non-trivial now
-    path = runner.export_onnx(tmp_path / "policy.onnx")
+    path = tmp_path / "policy.onnx"
+    assert runner.export_onnx(path) < 1e-5
     obs = env.obs["policy"].numpy()
     session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
     got = session.run(["actions"], {"obs": obs})[0]

@@ -13,7 +13,7 @@ from rsl_rl.runners import OnPolicyRunner
 from tensordict import TensorDict
 
 from locomimic.envs import ManagerBasedRlEnv, RslRlVecEnv
-from locomimic.export import check_onnx_parity, env_metadata, export_onnx
+from locomimic.export import export_policy
 from locomimic.rl import EpisodeStats, distributed, load_checkpoint, save_checkpoint
 
 
@@ -148,11 +148,9 @@ class PpoRunner(OnPolicyRunner):
         with torch.inference_mode():
             return policy(obs.to(self.device), stochastic_output=not deterministic)
 
-    def export_onnx(self, path: str | Path, metadata: dict | None = None) -> Path:
+    def export_onnx(self, path: str | Path, metadata: dict | None = None) -> float:
+        """The deterministic actor with its normaliser; checked by onnxruntime, returns the max error."""
         policy = self.alg.get_policy()
         module = policy.as_onnx(verbose=False)
-        meta = {**env_metadata(self.lm_env), **(metadata or {})}
-        path = export_onnx(module, policy.obs_dim, path, meta)
         sample = torch.cat([self.env.get_observations()[g] for g in policy.obs_groups], dim=-1)[:64]
-        check_onnx_parity(module, path, sample)
-        return path
+        return export_policy(module, policy.obs_dim, path, env=self.lm_env, metadata=metadata, probe=sample)

@@ -21,7 +21,8 @@ from tensordict import TensorDict
 from locomimic.agents.sac.algorithm import Sac
 from locomimic.agents.sac.buffer import ReplayBuffer
 from locomimic.agents.sac.config import SacCfg
-from locomimic.agents.sac.export import DeterministicPolicy, export_policy_onnx
+from locomimic.agents.sac.export import DeterministicPolicy
+from locomimic.export import export_policy
 from locomimic.rl import Collector, MetricLogger, distributed, load_checkpoint, save_checkpoint
 
 
@@ -156,10 +157,11 @@ class SacRunner:
     def act(self, obs: TensorDict, deterministic: bool = True) -> torch.Tensor:
         return self.alg.act(obs, deterministic=deterministic, generator=self.generator)
 
-    def export_onnx(self, path: str | Path) -> float:
+    def export_onnx(self, path: str | Path, metadata: dict | None = None) -> float:
         """Write the deterministic actor with its normaliser to ONNX; returns the onnxruntime max error."""
         policy = DeterministicPolicy(self.alg.actor_normalizer, self.alg.actor)
-        return export_policy_onnx(policy, self.env.observation_dims[self.cfg.actor_obs_group], path)
+        obs_dim = self.env.observation_dims[self.cfg.actor_obs_group]
+        return export_policy(policy, obs_dim, path, env=self.env, metadata=metadata)
 
     def close(self) -> None:
         """Flush and close the metric logger."""

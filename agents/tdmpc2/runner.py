@@ -32,6 +32,7 @@ from locomimic.agents.tdmpc2.buffer import SequenceBuffer
 from locomimic.agents.tdmpc2.config import TdMpc2Cfg
 from locomimic.agents.tdmpc2.planner import MppiPlanner
 from locomimic.agents.tdmpc2.world_model import WorldModel
+from locomimic.export import export_policy
 from locomimic.rl import Collector, MetricLogger, distributed, load_checkpoint, save_checkpoint
 
 
@@ -248,30 +249,9 @@ class TdMpc2Runner:
         self._act_planner = None
         self._buffer_ready = False
 
-    def export_onnx(self, path: str | Path, atol: float = 1e-5) -> float:
+    def export_onnx(self, path: str | Path, metadata: dict | None = None, atol: float = 1e-5) -> float:
         """Write the policy prior's mean action (normaliser and encoder inside) to ONNX, input ``obs``
         ``[batch, obs_dim]``, output ``actions``; check it with onnxruntime and return the max error
         (raises above ``atol``). Planning is not exported: a deployed TD-MPC2 acts with its prior."""
-        import onnxruntime as ort
-
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         policy = _PriorPolicy(copy.deepcopy(self.model).cpu()).eval()
-        torch.onnx.export(
-            policy,
-            (torch.zeros(4, self.model.obs_dim),),
-            str(path),
-            input_names=["obs"],
-            output_names=["actions"],
-            dynamic_shapes=({0: torch.export.Dim("batch")},),
-            dynamo=True,
-            external_data=False,
-            verbose=False,
-        )
-        probe = torch.randn(64, self.model.obs_dim, generator=torch.Generator().manual_seed(0)) * 3.0
-        (onnx_actions,) = ort.InferenceSession(str(path)).run(None, {"obs": probe.numpy()})
-        with torch.no_grad():
-            error = float((torch.from_numpy(onnx_actions) - policy(probe)).abs().max())
-        if error > atol:
-            raise RuntimeError(f"ONNX export {path}: onnxruntime differs from torch by {error:.3g} (> {atol:g})")
-        return error
+        return export_policy(policy, self.model.obs_dim, path, env=self.env, metadata=metadata, atol=atol)

@@ -67,6 +67,29 @@ def export_onnx(
     return path
 
 
+def export_policy(
+    module: nn.Module,
+    obs_dim: int,
+    path: str | Path,
+    env=None,
+    metadata: dict[str, Any] | None = None,
+    probe: torch.Tensor | None = None,
+    atol: float = 1e-5,
+) -> float:
+    """What every runner's ``export_onnx`` does: export ``module`` with the env's deployment metadata
+    (when ``env`` is a manager-based env), check onnxruntime against torch, return the max error.
+
+    ``probe`` defaults to wide-ranged random observations, which also exercise normalisers and
+    saturating output squashes.
+    """
+    meta = env_metadata(env) if env is not None and hasattr(env, "observation_manager") else {}
+    meta.update(metadata or {})
+    export_onnx(module, obs_dim, path, meta)
+    if probe is None:
+        probe = torch.randn(64, obs_dim, generator=torch.Generator().manual_seed(0)) * 3.0
+    return check_onnx_parity(module, path, probe, atol=atol)
+
+
 def read_metadata(path: str | Path) -> dict[str, str]:
     return {p.key: p.value for p in onnx.load(str(path)).metadata_props}
 
@@ -83,7 +106,7 @@ def check_onnx_parity(module: nn.Module, path: str | Path, obs: torch.Tensor, at
     got = session.run(["actions"], {"obs": obs.numpy()})[0]
     err = float(np.abs(got - expected).max())
     if err > atol:
-        raise AssertionError(f"ONNX export {path}: onnxruntime differs from torch by {err:.3g} (> {atol})")
+        raise RuntimeError(f"ONNX export {path}: onnxruntime differs from torch by {err:.3g} (> {atol})")
     return err
 
 
