@@ -31,11 +31,11 @@ def walker_obs(env, absolute_x: bool = False, entity_cfg: SceneEntityCfg = _ROBO
     return obs
 
 
-def foot_height(env, entity_cfg: SceneEntityCfg = _ROBOT) -> torch.Tensor:
+def foot_height(env, entity_cfg: SceneEntityCfg = _ROBOT, site_ids: list[int] | None = None) -> torch.Tensor:
     """Lowest point of each foot sphere above the floor, (left, right), ``[N, 2]`` [m]."""
-    data = env.scene[entity_cfg.name].data
-    ids, _ = env.scene[entity_cfg.name].find_sites(FOOT_SITE_NAMES)
-    return data.site_pos_w[:, ids, 2] - FOOT_RADIUS
+    entity = env.scene[entity_cfg.name]
+    ids = site_ids if site_ids is not None else entity.find_sites(FOOT_SITE_NAMES)[0]
+    return entity.data.site_pos_w[:, ids, 2] - FOOT_RADIUS
 
 
 class ForwardProgress:
@@ -90,7 +90,8 @@ def reset_walker(
 class ExpertTargets:
     """Observation term: the FSM expert's joint targets ``[N, 3]`` (hip, left_knee, right_knee).
 
-    The FSM advances once per env step (its first evaluation in the step). A second evaluation in
+    The FSM runs at the env's control rate (``expert_cfg.control_decimation`` is only used by the
+    plain-MuJoCo rollout). It advances once per env step (its first evaluation in the step). A second evaluation in
     the same step (the observation after auto-reset when ``record_final_obs`` already evaluated the
     pre-reset state, or ``env.reset()``) advances only the worlds reset since, so the expert state
     never depends on how often observations are computed.
@@ -101,9 +102,10 @@ class ExpertTargets:
         self._targets = torch.zeros(env.num_envs, 3, device=env.device)
         self._pending = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
         self._step = -1
+        self._site_ids = env.scene["robot"].find_sites(FOOT_SITE_NAMES)[0]
 
     def __call__(self, env, expert_cfg: WalkerExpertCfg | None = None) -> torch.Tensor:
-        state = walker_expert_state(env.scene["robot"].data.joint_pos, foot_height(env))
+        state = walker_expert_state(env.scene["robot"].data.joint_pos, foot_height(env, site_ids=self._site_ids))
         if self._step != env.common_step_counter:
             self._step = env.common_step_counter
             self._targets.copy_(self.expert(state))

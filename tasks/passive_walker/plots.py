@@ -1,4 +1,5 @@
-"""Gait figure of a passive-walker rollout (a :func:`~locomimic.tasks.passive_walker.expert.rollout_expert` log)."""
+"""Figures of the passive walker: the gait of a rollout (a :func:`~locomimic.tasks.passive_walker.expert.rollout_expert`
+log), behaviour-cloning curves and PPO evaluation curves."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from locomimic.robots.passive_walker import OBS_NAMES  # noqa: E402
 _HIP_VEL = OBS_NAMES.index("hip_vel")
 
 
-def plot_gait(log: dict[str, np.ndarray], out_png: str | Path, window_s: float = 2.0) -> Path:
+def plot_gait(log: dict[str, np.ndarray], out_png: str | Path, window_s: float = 2.0, who: str = "FSM expert") -> Path:
     """Save a 2 x 3 gait figure of the last ``window_s`` seconds of ``log`` to ``out_png``.
 
     Panels: hip angle and leg pitches; knee extensions with their targets; torso pitch and forward
@@ -69,9 +70,50 @@ def plot_gait(log: dict[str, np.ndarray], out_png: str | Path, window_s: float =
 
     dist, dur = log["x"][-1] - log["x"][0], t[-1] - t[0]
     fig.suptitle(
-        f"FSM expert: {dist:.1f} m in {dur:.1f} s ({dist / max(dur, 1e-9):.2f} m/s), "
+        f"{who}: {dist:.1f} m in {dur:.1f} s ({dist / max(dur, 1e-9):.2f} m/s), "
         f"{int(log['steps'])} steps, {'fell' if log['fell'] else 'no fall'}; last {window_s:g} s shown"
     )
+    return save_figure(fig, out_png)
+
+
+def plot_bc_curves(curves: dict[str, dict[str, list[float]]], out_png: str | Path) -> Path:
+    """Training loss (each variant's own loss) and held-out MSE per epoch, one line per BC variant.
+
+    ``curves``: ``{loss name: {"train_loss": [...], "heldout_mse": [...]}}`` (held-out from epoch 0).
+    """
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    for name, c in curves.items():
+        ax[0].plot(np.arange(1, len(c["train_loss"]) + 1), c["train_loss"], label=name)
+        ax[1].plot(np.arange(len(c["heldout_mse"])), c["heldout_mse"], label=name)
+    ax[0].set(title="Training loss (own loss)", xlabel="epoch", yscale="log")
+    ax[1].set(title="Held-out MSE", xlabel="epoch", yscale="log")
+    for a in ax:
+        a.legend(fontsize=8)
+        a.grid(alpha=0.3)
+    return save_figure(fig, out_png)
+
+
+def plot_ppo_curves(runs: dict[str, list[tuple[float, float, float]]], out_png: str | Path) -> Path:
+    """Ride-along evaluations of PPO runs: progress per step and fall fraction versus env steps.
+
+    ``runs``: ``{label: [(env_steps, progress_per_step, fall_fraction), ...]}``.
+    """
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    for label, points in runs.items():
+        if not points:
+            continue
+        steps, progress, falls = (np.asarray(v) for v in zip(*points))
+        ax[0].plot(steps, progress, "o-", label=label)
+        ax[1].plot(steps, falls, "o-", label=label)
+    ax[0].set(title="Deterministic evaluation: progress per step", xlabel="env steps", ylabel="m / step")
+    ax[1].set(title="Deterministic evaluation: episodes that fell", xlabel="env steps", ylabel="fraction", ylim=(-0.05, 1.05))
+    for a in ax:
+        a.legend(fontsize=8)
+        a.grid(alpha=0.3)
+    return save_figure(fig, out_png)
+
+
+def save_figure(fig, out_png: str | Path) -> Path:
     out = Path(out_png)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)

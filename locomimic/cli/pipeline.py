@@ -1,0 +1,62 @@
+"""``locomimic-pipeline passive_walker [--quick] [--compare] [--set key=value ...]``: a task's whole curriculum.
+
+Pipelines are per task (``conf/pipeline/<name>.yaml`` holds their defaults); the run folder is
+``<runs_root>/<Task>/pipeline/<time>-<config hash>/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+from locomimic.conf import CONF_DIR
+
+PIPELINES = {"passive_walker": ("PassiveWalker", "locomimic.tasks.passive_walker.pipeline")}
+
+
+def load_config(name: str, quick: bool = False, overrides: list[str] | None = None):
+    """The pipeline's YAML, the quick preset merged over it when asked, then ``key=value`` overrides."""
+    cfg = OmegaConf.load(CONF_DIR / "pipeline" / f"{name}.yaml")
+    if quick:
+        cfg = OmegaConf.merge(cfg, OmegaConf.load(CONF_DIR / "pipeline" / f"{name}_quick.yaml"))
+    OmegaConf.set_struct(cfg, True)  # a typo in --set fails here, naming the key
+    return OmegaConf.merge(cfg, OmegaConf.from_dotlist(overrides or []))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="locomimic-pipeline", description=__doc__.splitlines()[0])
+    parser.add_argument("pipeline", choices=sorted(PIPELINES))
+    parser.add_argument("--quick", action="store_true", help="smoke-test sizes (about a minute)")
+    parser.add_argument("--compare", action="store_true", help="also train PPO from scratch for the comparison table")
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="override config values")
+    parser.add_argument("--out", type=Path, default=None, help="run folder (default: a new one under runs_root)")
+    args = parser.parse_args(argv)
+
+    import importlib
+
+    from omegaconf.errors import ConfigKeyError
+
+    task, module = PIPELINES[args.pipeline]
+    try:
+        cfg = load_config(args.pipeline, args.quick, args.set)
+    except ConfigKeyError as e:
+        print(f"locomimic-pipeline: error: --set: {e}", file=sys.stderr)
+        return 2
+    from locomimic.cli.common import new_run_dir
+
+    resolved = {"runs_root": cfg.runs_root, "task": task, "agent": {"runner": "pipeline"},
+                "pipeline": OmegaConf.to_container(cfg), "compare": args.compare}  # fmt: skip
+    out = args.out or new_run_dir(resolved)
+    out.mkdir(parents=True, exist_ok=True)
+    OmegaConf.save(OmegaConf.create({**resolved, "runs_root": str(cfg.runs_root)}), out / "config.yaml")
+    print(f"[locomimic-pipeline] {args.pipeline} -> {out}", flush=True)
+    summary = importlib.import_module(module).run_pipeline(cfg, out, args.compare)
+    print(importlib.import_module(module).format_summary(summary), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
