@@ -7,13 +7,14 @@ critic target and the actor loss; report eq. 4-5). :func:`mean_sac_cfg` sets bot
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+from locomimic.utils.config import DictConfigMixin
+
 
 @dataclass(kw_only=True)
-class SacCfg:
+class SacCfg(DictConfigMixin):
     # --- networks (Table 10) ---
     actor_hidden_dims: list[int] = field(default_factory=lambda: [512, 512])
     """Hidden layer widths of the actor MLP (SiLU activations)."""
@@ -114,18 +115,6 @@ class SacCfg:
         failed = [name for name, ok in checks.items() if not ok]
         if failed:
             raise ValueError(f"SacCfg: invalid values, expected {', '.join(failed)}")
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> SacCfg:
-        """Build from a plain (YAML) dict; an unknown key fails with its name and the known keys."""
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise KeyError(f"SacCfg: unknown key(s) {unknown}; known keys are {sorted(known)}")
-        return cls(**d)
-
-    def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
 
 
 def mean_sac_cfg(**overrides: Any) -> SacCfg:

@@ -7,13 +7,14 @@ MPPI planning, as in the report.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from locomimic.utils.config import DictConfigMixin
+
 
 @dataclass(kw_only=True)
-class TdMpc2Cfg:
+class TdMpc2Cfg(DictConfigMixin):
     # --- world model (Table 12) ---
     obs_group: str = "policy"
     """Observation group the encoder reads as the state (e.g. ``"policy"`` or ``"critic"``)."""
@@ -144,15 +145,3 @@ class TdMpc2Cfg:
         failed = [name for name, ok in checks.items() if not ok]
         if failed:
             raise ValueError(f"TdMpc2Cfg: invalid values, expected {', '.join(failed)}")
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> TdMpc2Cfg:
-        """Build from a plain (YAML) dict; an unknown key fails with its name and the known keys."""
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise KeyError(f"TdMpc2Cfg: unknown key(s) {unknown}; known keys are {sorted(known)}")
-        return cls(**d)
-
-    def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)

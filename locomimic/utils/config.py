@@ -19,3 +19,18 @@ def cfg_to_dict(obj: Any) -> Any:
     if isinstance(obj, (int, float, str, bool)) or obj is None:
         return obj
     return repr(obj)
+
+
+class DictConfigMixin:
+    """``from_dict`` / ``to_dict`` for runner config dataclasses; an unknown key fails naming it."""
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]):
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise KeyError(f"{cls.__name__}: unknown key(s) {unknown}; known keys are {sorted(known)}")
+        return cls(**d)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
