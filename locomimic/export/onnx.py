@@ -118,18 +118,21 @@ def env_metadata(env) -> dict[str, Any]:
     obs_mgr = env.observation_manager
     meta["observation_names"] = obs_mgr.term_names.get("policy", [])
     meta["observation_dims"] = [obs_mgr.term_dims["policy"][n] for n in meta["observation_names"]]
-    for name in env.action_manager.term_names:
+    joints: dict[str, list] = {k: [] for k in ("joint_names", "joint_stiffness", "joint_damping", "default_joint_pos", "action_scale")}
+    for name in env.action_manager.term_names:  # every joint-position term, in action order
         term = env.action_manager.get_term(name)
         if isinstance(term, JointPositionAction):
             model = env.scene.mj_model
             ids = term.ctrl_ids.tolist()
             entity = env.scene[term.cfg.entity_name]
             nominal = dict(zip(entity.joint_names, entity.default_joint_pos_list))  # not a randomized world's
-            meta["joint_names"] = term.joint_names
-            meta["joint_stiffness"] = [float(model.actuator_gainprm[i, 0]) for i in ids]
-            meta["joint_damping"] = [float(-model.actuator_biasprm[i, 2]) for i in ids]
-            meta["default_joint_pos"] = [nominal[j] for j in term.joint_names]
-            meta["action_scale"] = term.scale
+            joints["joint_names"] += term.joint_names
+            joints["joint_stiffness"] += [float(model.actuator_gainprm[i, 0]) for i in ids]
+            joints["joint_damping"] += [float(-model.actuator_biasprm[i, 2]) for i in ids]
+            joints["default_joint_pos"] += [nominal[j] if term.cfg.use_default_offset else 0.0 for j in term.joint_names]
+            joints["action_scale"] += term.scale.tolist()
+    if joints["joint_names"]:
+        meta.update(joints)
     meta["action_names"] = meta.get("joint_names", [f"action_{i}" for i in range(env.num_actions)])
     meta["command_names"] = env.command_manager.term_names
     meta["step_dt"] = float(env.step_dt)
