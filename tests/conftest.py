@@ -36,3 +36,12 @@ def gpu_device() -> str:
 @pytest.fixture
 def shared_dir() -> Path:
     return SHARED
+
+
+@pytest.fixture
+def single_thread():
+    """Tiny CPU models: torch's intra-op threads only add overhead and stall when processes share the cores."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

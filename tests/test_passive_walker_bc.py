@@ -13,12 +13,7 @@ from locomimic.tasks.passive_walker.bc import HUBER_DELTA, LOSSES, BcCfg, BcPoli
 from locomimic.tasks.passive_walker.demos import Demos, collect
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("single_thread")
 
 
 @pytest.fixture(scope="module")

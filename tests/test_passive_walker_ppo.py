@@ -15,12 +15,7 @@ from locomimic.tasks.passive_walker.evaluation import RideAlongEval
 from locomimic.tasks.passive_walker.finetune import PpoStageCfg, ppo_agent_cfg
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("single_thread")
 
 
 def agent_cfg(bc_seeded: bool = True, **imitation) -> dict:

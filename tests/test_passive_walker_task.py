@@ -13,13 +13,7 @@ from locomimic.tasks.passive_walker.evaluation import evaluate
 from locomimic.tasks.passive_walker.mdp import expert_action
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread():
-    """Tiny tensors: torch's thread pool only adds stalls when other processes share the cores."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("single_thread")
 
 
 def make(num_envs: int = 2, **kw):

@@ -9,12 +9,7 @@ import locomimic
 from locomimic.agents.sac import SacCfg, SacRunner, mean_sac_cfg
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("single_thread")
 
 
 def mean_return(act, num_envs: int = 32, steps: int = 250) -> float:

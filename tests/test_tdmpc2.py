@@ -19,13 +19,6 @@ from locomimic.rl import Collector, Runner, latest_checkpoint
 from toy_envs import PointMassEnv
 
 
-@pytest.fixture
-def single_thread():
-    """Tiny models run faster on one thread, and an oversubscribed CPU cannot stall its sync points."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
 
 
 def small_cfg(**overrides) -> TdMpc2Cfg:
