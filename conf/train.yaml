@@ -11,6 +11,7 @@ task: Cartpole
 device: auto          # auto | cpu | cuda | cuda:N
 seed: 0
 iterations: 100       # learning iterations of this invocation
+time_limit_min: null  # stop earlier after this many minutes of training (checkpoint and export as at the end)
 resume: false         # continue the latest run of task/agent (or run_dir) from its last checkpoint
 run_dir: null
 runs_root: runs

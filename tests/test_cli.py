@@ -62,6 +62,14 @@ def test_train_writes_run_folder_and_resume_continues(tmp_path):
     assert (run / "model_3.pt").is_file()
 
 
+def test_time_limit_stops_training_early_with_checkpoint_and_export(tmp_path):
+    run = run_train(tmp_path, "iterations=500", "time_limit_min=0.0001", "env.num_envs=4", "agent.num_steps_per_env=4")
+    assert sorted(p.name for p in run.glob("model_*.pt")) == ["model_1.pt"]
+    assert (run / "policy.onnx").is_file()
+    with pytest.raises(ConfigError, match="time_limit_min"):
+        run_train(tmp_path, "iterations=1", "time_limit_min=0")
+
+
 def test_export_and_play_commands(tmp_path):
     run = run_train(tmp_path, "iterations=1", "env.num_envs=4", "agent.num_steps_per_env=4", "export_onnx=false")
     out = subprocess.run(

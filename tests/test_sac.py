@@ -2,6 +2,7 @@
 
 import json
 import math
+import time
 
 import pytest
 import torch
@@ -308,6 +309,12 @@ def test_runner_logs_losses_alpha_q_and_episodes(tmp_path, device):
         assert key in keys, key
     assert "loss/critic" not in lines[0]  # learning starts after two iterations
     assert lines[-1]["perf/buffer_steps_per_env"] == 25
+
+
+def test_a_past_deadline_stops_after_one_iteration_with_a_checkpoint(tmp_path):
+    runner = _runner(tmp_path, "cpu", save_interval=100)
+    runner.learn(50, deadline=time.monotonic())
+    assert runner.current_iteration == 1 and latest_checkpoint(tmp_path).name == "model_1.pt"
 
 
 def test_critic_reads_the_policy_group_when_the_env_has_no_critic_group(tmp_path):

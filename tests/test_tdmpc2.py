@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 
 import numpy as np
 import pytest
@@ -312,6 +313,13 @@ def test_checkpoint_round_trip_gives_identical_actions_and_resumes(tmp_path, sin
     other.log_dir = tmp_path
     other.learn(2)  # resumes: the iteration count goes on; the (unsaved) buffer refills first
     assert other.current_iteration == 10 and (tmp_path / "model_10.pt").is_file()
+
+
+def test_a_past_deadline_stops_after_one_iteration_with_a_checkpoint(tmp_path, single_thread):
+    runner = make_runner(PointMassEnv(4, seed=0), small_cfg(save_interval=100).to_dict(), log_dir=tmp_path,
+                         logger_backend="none")
+    runner.learn(50, deadline=time.monotonic())
+    assert runner.current_iteration == 1 and latest_checkpoint(tmp_path).name == "model_1.pt"
 
 
 def test_onnx_export_matches_the_policy_prior(tmp_path):

@@ -29,6 +29,7 @@ from rsl_rl.algorithms import PPO
 from torch import nn
 
 from locomimic.agents.ppo.runner import PpoRunner
+from locomimic.rl import distributed
 
 
 @dataclass(kw_only=True)
@@ -170,13 +171,15 @@ class ImitationPpoRunner(PpoRunner):
         if freeze_normalizer:
             actor.obs_normalizer.until = int(actor.obs_normalizer.count)
 
-    def learn(self, num_iterations: int, init_at_random_ep_len: bool = False) -> None:
+    def learn(self, num_iterations: int, init_at_random_ep_len: bool = False, deadline: float | None = None) -> None:
         """``num_iterations`` PPO iterations, each with beta from the schedule (one ``PpoRunner.learn(1)``
         apiece); checkpoints every ``save_interval`` iterations and at the end."""
         log_dir, self.log_dir = self.log_dir, None  # PpoRunner.learn(1) would checkpoint every iteration
         self._total = self.current_learning_iteration + num_iterations
         try:
-            for _ in range(num_iterations):
+            for i in range(num_iterations):
+                if i > 0 and distributed.past_deadline(deadline):  # at least one iteration
+                    break
                 it = self.current_learning_iteration
                 self.alg.imitation_coef = self.schedule.beta(it)
                 self.alg.update_actor = it >= self.schedule.critic_warmup_iterations

@@ -78,7 +78,7 @@ class PpoRunner(OnPolicyRunner):
     def current_iteration(self) -> int:
         return self.current_learning_iteration
 
-    def learn(self, num_iterations: int, init_at_random_ep_len: bool = False) -> None:
+    def learn(self, num_iterations: int, init_at_random_ep_len: bool = False, deadline: float | None = None) -> None:
         env, alg = self.env, self.alg
         if init_at_random_ep_len:
             env.episode_length_buf = torch.randint_like(env.episode_length_buf, high=int(env.max_episode_length))
@@ -89,6 +89,8 @@ class PpoRunner(OnPolicyRunner):
         start = self.current_learning_iteration
         steps = self.cfg["num_steps_per_env"]
         for it in range(start, start + num_iterations):
+            if it > start and distributed.past_deadline(deadline):  # at least one iteration
+                break
             t0 = time.time()
             with torch.inference_mode():
                 for _ in range(steps):

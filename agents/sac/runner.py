@@ -104,13 +104,16 @@ class SacRunner:
                 per_key[key].append(value)
         return {key: torch.stack(values).mean() for key, values in per_key.items()}
 
-    def learn(self, num_iterations: int) -> None:
+    def learn(self, num_iterations: int, deadline: float | None = None) -> None:
         cfg = self.cfg
         total = self.current_iteration + num_iterations
         env_steps = self.env.num_envs * cfg.num_steps_per_iteration
         window = _EpisodeWindow()
         distributed.broadcast_module(self.alg)
-        for it in range(self.current_iteration, total):
+        first = self.current_iteration
+        for it in range(first, total):
+            if it > first and distributed.past_deadline(deadline):  # at least one iteration
+                break
             start = time.perf_counter()
             self._collect(it)
             metrics = self._update()
@@ -130,7 +133,7 @@ class SacRunner:
                 self.logger.progress(it, total, values | window.pop())
             if self.log_dir is not None and self.current_iteration % cfg.save_interval == 0:
                 self.save(self.log_dir / f"model_{self.current_iteration}.pt")
-        if self.log_dir is not None and num_iterations > 0 and self.current_iteration % cfg.save_interval != 0:
+        if self.log_dir is not None and self.current_iteration > first and self.current_iteration % cfg.save_interval != 0:
             self.save(self.log_dir / f"model_{self.current_iteration}.pt")
 
     # --- checkpoints ---

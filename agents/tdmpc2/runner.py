@@ -162,7 +162,7 @@ class TdMpc2Runner:
                 sums[k] = sums[k] + v if k in sums else v
         return sums
 
-    def learn(self, num_iterations: int) -> None:
+    def learn(self, num_iterations: int, deadline: float | None = None) -> None:
         """Every ``log_interval`` iterations, one iteration is timed with device syncs (planning and
         update latency); the other metrics are means over the window since the last log."""
         cfg = self.cfg
@@ -180,7 +180,12 @@ class TdMpc2Runner:
         end = self.current_iteration + num_iterations
         sums: dict[str, torch.Tensor] = {}
         num_updates, window_iters, window_start = 0, 0, time.perf_counter()
+        first = self.current_iteration
         while self.current_iteration < end:
+            if self.current_iteration > first and distributed.past_deadline(deadline):  # at least one iteration
+                if self.log_dir is not None and self.current_iteration % cfg.save_interval:
+                    self.save(self.log_dir / f"model_{self.current_iteration}.pt")
+                break
             it = self.current_iteration
             timed = (it + 1) % cfg.log_interval == 0 or it == end - 1
             planned = it >= cfg.seed_iterations

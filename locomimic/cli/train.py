@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 import hydra
@@ -73,7 +74,12 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str) -> Path | None
         runner.load(checkpoint)
         if main:
             print(f"[locomimic] resumed from {checkpoint} at iteration {runner.current_iteration}", flush=True)
-    runner.learn(int(cfg.iterations))
+    deadline = None
+    if cfg.time_limit_min is not None:
+        if float(cfg.time_limit_min) <= 0:
+            raise ConfigError(f"time_limit_min={cfg.time_limit_min}: expected a positive number of minutes or null")
+        deadline = time.monotonic() + 60.0 * float(cfg.time_limit_min)
+    runner.learn(int(cfg.iterations), deadline=deadline)
     if cfg.export_onnx and main:
         path = run_dir / "policy.onnx"
         runner.export_onnx(path)  # every runner checks onnxruntime against torch (1e-5)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import time
 from collections.abc import Iterable, Iterator
 
 import torch
@@ -152,3 +153,20 @@ def all_gather_cat(x: torch.Tensor) -> torch.Tensor:
     parts = [torch.empty_like(x) for _ in range(dist.get_world_size())]
     dist.all_gather(parts, x.contiguous())
     return torch.cat(parts)
+
+
+def past_deadline(deadline: float | None) -> bool:
+    """Whether ``time.monotonic()`` has reached ``deadline`` (``None``: never), agreed by all ranks.
+
+    The runners check it once per iteration; under ``torchrun`` one rank past the deadline stops every
+    rank at the same iteration (a one-element all-reduce), so no rank waits on a collective alone.
+    """
+    if deadline is None:
+        return False
+    late = time.monotonic() >= deadline
+    if not is_distributed():
+        return late
+    device = torch.device("cuda", torch.cuda.current_device()) if dist.get_backend() == "nccl" else torch.device("cpu")
+    flag = torch.tensor([float(late)], device=device)
+    dist.all_reduce(flag, op=dist.ReduceOp.MAX)
+    return bool(flag.item())

@@ -13,8 +13,10 @@ from tensordict import TensorDict
 class Runner(Protocol):
     current_iteration: int
 
-    def learn(self, num_iterations: int) -> None:
-        """Train for ``num_iterations`` more iterations, logging and checkpointing as configured."""
+    def learn(self, num_iterations: int, deadline: float | None = None) -> None:
+        """Train for ``num_iterations`` more iterations, logging and checkpointing as configured; stop
+        early, after a whole iteration and with a final checkpoint, once ``time.monotonic()`` passes
+        ``deadline``."""
 
     def save(self, path: str | Path) -> None:
         """Write the full training state atomically (models, optimizers, normalizers, iteration)."""
