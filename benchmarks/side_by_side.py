@@ -3,6 +3,12 @@
     python benchmarks/side_by_side.py --mjlab-python /path/to/mjlab/venv/bin/python \
         --clip ../shared/data/motions/lafan1_g1_dance1_subject2.csv --num-envs 16 64 --device cpu
 
+On the GPU machine both stacks share one interpreter and differ by ``PYTHONPATH`` (mjlab's staged
+site first, see ``benchmarks/mjlab_gpu_pins.txt``):
+
+    python3 benchmarks/side_by_side.py --mjlab-python python3 --device cuda --num-envs 4096 \
+        --mjlab-pythonpath benchmarks/mjlab_shim:/root/mjlab/site:/root/gpu/site --clip dance.csv
+
 Each framework runs in its own process (mjlab pins its own mujoco / mujoco-warp); the runs alternate
 (ours, mjlab, ours, mjlab, ...) so drift on a shared machine hits both alike. Prints the table and
 the ratio of medians, and writes JSON with ``--json``.
@@ -33,19 +39,28 @@ def _ours(npz: Path, num_envs: int, device: str, steps: int, repeats: int) -> di
         return json.loads(out.read_text())
 
 
-def _mjlab(python: str, npz: Path, num_envs: int, device: str, steps: int, repeats: int) -> dict:
-    cmd = [python, str(HERE / "mjlab_env_bench.py"), "--motion", str(npz), "--num-envs", str(num_envs),
-           "--device", device, "--steps", str(steps), "--repeats", str(repeats)]
+def _mjlab_env(device: str, pythonpath: str | None) -> dict:
     env = dict(os.environ, WANDB_MODE="disabled")
     if device == "cpu":
         env["CUDA_VISIBLE_DEVICES"] = ""
-    out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
+    if pythonpath is not None:
+        env["PYTHONPATH"] = pythonpath
+    return env
+
+
+def _mjlab(python: str, npz: Path, num_envs: int, device: str, steps: int, repeats: int, pythonpath: str | None) -> dict:
+    cmd = [python, str(HERE / "mjlab_env_bench.py"), "--motion", str(npz), "--num-envs", str(num_envs),
+           "--device", device, "--steps", str(steps), "--repeats", str(repeats)]
+    out = subprocess.run(cmd, capture_output=True, text=True, env=_mjlab_env(device, pythonpath))
+    if out.returncode != 0:
+        sys.exit(f"mjlab's benchmark failed ({' '.join(cmd)}):\n{out.stderr[-4000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--mjlab-python", required=True)
+    p.add_argument("--mjlab-pythonpath", default=None, help="PYTHONPATH for mjlab's processes (default: inherited)")
     p.add_argument("--clip", type=Path, default=HERE.parent.parent / "shared/data/motions/lafan1_g1_dance1_subject2.csv")
     p.add_argument("--num-envs", type=int, nargs="+", default=[16, 64])
     p.add_argument("--device", default="cpu")
@@ -60,10 +75,12 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="side_by_side_"))
     ours_npz = work / "ours.npz"
     convert_csv(args.clip, ours_npz, input_fps=30, output_fps=50)
-    env = dict(os.environ, WANDB_MODE="disabled", CUDA_VISIBLE_DEVICES="" if args.device == "cpu" else os.environ.get("CUDA_VISIBLE_DEVICES", "0"))
-    subprocess.run([args.mjlab_python, "-m", "mjlab.scripts.csv_to_npz", "--input-file", str(args.clip),
-                    "--output-name", "bench", "--input-fps", "30", "--output-fps", "50", "--device", "cpu"],
-                   check=True, capture_output=True, env=env, cwd=work)
+    convert = [args.mjlab_python, "-m", "mjlab.scripts.csv_to_npz", "--input-file", str(args.clip.resolve()),
+               "--output-name", "bench", "--input-fps", "30", "--output-fps", "50", "--device",
+               "cpu" if args.device == "cpu" else "cuda:0"]
+    out = subprocess.run(convert, capture_output=True, text=True, env=_mjlab_env(args.device, args.mjlab_pythonpath), cwd=work)
+    if out.returncode != 0:
+        sys.exit(f"mjlab's converter failed ({' '.join(convert)}):\n{out.stderr[-4000:]}")
     mjlab_npz = work / "mjlab.npz"
     shutil.copy("/tmp/motion.npz", mjlab_npz)
 
@@ -72,7 +89,8 @@ def main() -> None:
         ours, theirs = [], []
         for _ in range(args.rounds):
             ours.append(_ours(ours_npz, n, args.device, args.steps, args.repeats))
-            theirs.append(_mjlab(args.mjlab_python, mjlab_npz, n, args.device, args.steps, args.repeats))
+            theirs.append(_mjlab(args.mjlab_python, mjlab_npz, n, args.device, args.steps, args.repeats,
+                                 args.mjlab_pythonpath))
         o = statistics.median(r["env_steps_per_s"]["median"] for r in ours)
         t = statistics.median(r["env_steps_per_s"]["median"] for r in theirs)
         rows.append({

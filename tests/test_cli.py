@@ -70,6 +70,16 @@ def test_time_limit_stops_training_early_with_checkpoint_and_export(tmp_path):
         run_train(tmp_path, "iterations=1", "time_limit_min=0")
 
 
+def test_sac_and_meansac_runs_live_apart(tmp_path):
+    small = ["iterations=1", "env.num_envs=4", "agent.batch_size=8", "agent.actor_hidden_dims=[8]",
+             "agent.critic_hidden_dims=[8]", "export_onnx=false"]
+    sac = run_train(tmp_path, "agent=sac", *small)
+    mean = run_train(tmp_path, "agent=meansac", *small)
+    assert sac.parent == tmp_path / "Cartpole" / "sac" and mean.parent == tmp_path / "Cartpole" / "meansac"
+    again = run_train(tmp_path, "agent=meansac", "resume=true", *small)
+    assert again == mean
+
+
 def test_export_and_play_commands(tmp_path):
     run = run_train(tmp_path, "iterations=1", "env.num_envs=4", "agent.num_steps_per_env=4", "export_onnx=false")
     out = subprocess.run(

@@ -58,6 +58,7 @@ class PpoRunner(OnPolicyRunner):
         self.logger.init_logging_writer()
         self.stats = EpisodeStats(env.num_envs, env.device)
         self.log_dir = Path(log_dir) if log_dir else None
+        self._started: float | None = None  # wall-clock start of training in this process (progress line)
 
     def _configure_multi_gpu(self) -> None:
         """rsl-rl's multi-GPU fields from locomimic's process group (NCCL on CUDA, gloo on the CPU; rsl-rl
@@ -88,6 +89,8 @@ class PpoRunner(OnPolicyRunner):
             alg.broadcast_parameters()  # actor, critic and their normalisers from rank 0
         start = self.current_learning_iteration
         steps = self.cfg["num_steps_per_env"]
+        if self._started is None:
+            self._started = time.time()
         for it in range(start, start + num_iterations):
             if it > start and distributed.past_deadline(deadline):  # at least one iteration
                 break
@@ -129,6 +132,7 @@ class PpoRunner(OnPolicyRunner):
         if "episode/return" in metrics:
             parts += [f"return {metrics['episode/return']:8.3f}", f"ep len {metrics['episode/length']:6.1f}"]
         parts.append(f"collect {collect:.2f}s learn {learn:.2f}s")
+        parts.append(f"{time.time() - self._started:7.0f}s")
         print(" | ".join(parts), flush=True)
 
     # ------------------------------------------------------------------ Runner protocol

@@ -164,7 +164,8 @@ class SacRunner:
         """Write the deterministic actor with its normaliser to ONNX; returns the onnxruntime max error."""
         policy = DeterministicPolicy(self.alg.actor_normalizer, self.alg.actor)
         obs_dim = self.env.observation_dims[self.cfg.actor_obs_group]
-        return export_policy(policy, obs_dim, path, env=self.env, metadata=metadata)
+        probe = self.collector.obs[self.cfg.actor_obs_group][:64]  # the observations a deployed policy sees
+        return export_policy(policy, obs_dim, path, env=self.env, metadata=metadata, probe=probe)
 
     def close(self) -> None:
         """Flush and close the metric logger."""

@@ -259,4 +259,5 @@ class TdMpc2Runner:
         ``[batch, obs_dim]``, output ``actions``; check it with onnxruntime and return the max error
         (raises above ``atol``). Planning is not exported: a deployed TD-MPC2 acts with its prior."""
         policy = _PriorPolicy(copy.deepcopy(self.model).cpu()).eval()
-        return export_policy(policy, self.model.obs_dim, path, env=self.env, metadata=metadata, atol=atol)
+        probe = None if self._collector is None else self._collector.obs[self.cfg.obs_group][:64]
+        return export_policy(policy, self.model.obs_dim, path, env=self.env, metadata=metadata, probe=probe, atol=atol)

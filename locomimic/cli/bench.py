@@ -1,4 +1,4 @@
-"""``locomimic-bench {sim,env,ppo}``: throughput tables (and JSON) measured on this machine.
+"""``locomimic-bench {sim,env,ppo,sac,tdmpc2}``: throughput tables (and JSON) measured on this machine.
 
 Warm-up (compilation, graph capture) is excluded; each figure is the median of ``--repeats``
 timed blocks with its spread (min-max); the device and library versions are printed with it.
@@ -110,8 +110,6 @@ def bench_env(args) -> dict:
         "physics_only_env_steps_per_s": _summary(phys_per, env.num_envs),
         "outside_physics_share": max(0.0, 1.0 - phys_med / env_med),
     }
-    if str(env.device).startswith("cuda"):
-        out["peak_gpu_memory_gb"] = torch.cuda.max_memory_allocated() / 2**30
     return out
 
 
@@ -142,7 +140,58 @@ def bench_ppo(args) -> dict:
     }
 
 
-BENCHES = {"sim": bench_sim, "env": bench_env, "ppo": bench_ppo}
+def _agent_cfg(default, overrides: dict):
+    """``default`` (a runner config) with the ``--agent-set`` overrides; an unknown key fails naming it."""
+    return type(default).from_dict({**default.to_dict(), **overrides})
+
+
+def bench_sac(args) -> dict:
+    """SAC / MeanSAC (``--agent meansac``): env steps/s of collection and gradient updates/s, timed apart.
+
+    The blocks call the runner's own collection and update steps once the buffer holds
+    ``learning_starts`` iterations, so the update figure is the steady state of training.
+    """
+    from locomimic.agents.sac import SacCfg, SacRunner, mean_sac_cfg
+
+    env = _make_env(args.model, args.num_envs, args.device, args.overrides)
+    cfg = _agent_cfg(mean_sac_cfg() if args.agent == "meansac" else SacCfg(), args.agent_overrides)
+    runner = SacRunner(env, cfg, log_dir=None, device=env.device, logger_backend="none")
+    for it in range(cfg.learning_starts + 2):  # fill the buffer; the first updates allocate and warm up
+        runner._collect(it)
+        runner._update()
+    it = cfg.learning_starts + 2
+    collect = _time_blocks(lambda: runner._collect(it), args.steps, args.repeats, env.device)
+    update = _time_blocks(runner._update, args.steps, args.repeats, env.device)
+    return {
+        "collect_env_steps_per_s": _summary(collect, env.num_envs * cfg.num_steps_per_iteration),
+        "updates_per_s": _summary(update, cfg.num_updates_per_iteration),
+        "iteration_s": statistics.median(collect) + statistics.median(update),
+        "batch_size": cfg.batch_size,
+    }
+
+
+def bench_tdmpc2(args) -> dict:
+    """TD-MPC2: planning latency per env step (MPPI over all envs), env steps/s of collection, updates/s."""
+    from locomimic.agents.tdmpc2 import TdMpc2Cfg, TdMpc2Runner
+
+    env = _make_env(args.model, args.num_envs, args.device, args.overrides)
+    cfg = _agent_cfg(TdMpc2Cfg(), args.agent_overrides)
+    runner = TdMpc2Runner(env, cfg, log_dir=None, device=env.device, logger_backend="none")
+    runner.learn(cfg.seed_iterations + 2)  # random seed phase, then planned steps and updates warm up
+    state = runner._collector.obs[cfg.obs_group].to(runner.device)
+    plan = _time_blocks(lambda: runner._policy(state, runner.planner, deterministic=False), args.steps, args.repeats,
+                        env.device)
+    collect = _time_blocks(lambda: runner._collect(False), args.steps, args.repeats, env.device)
+    update = _time_blocks(runner._update, max(1, args.steps // 4), args.repeats, env.device)
+    return {
+        "plan_ms_per_env_step": statistics.median(plan) * 1e3,
+        "collect_env_steps_per_s": _summary(collect, env.num_envs),
+        "updates_per_s": _summary(update, cfg.updates_per_collect),
+        "batch_size": cfg.batch_size,
+    }
+
+
+BENCHES = {"sim": bench_sim, "env": bench_env, "ppo": bench_ppo, "sac": bench_sac, "tdmpc2": bench_tdmpc2}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -156,15 +205,23 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--json", type=Path, default=None, help="also write the result here")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="env config override, e.g. --set motion_file=clip.npz (repeatable)")
+    p.add_argument("--agent", choices=["sac", "meansac"], default="sac", help="the sac bench's variant")
+    p.add_argument("--agent-set", action="append", default=[], metavar="KEY=VALUE",
+                   help="sac / tdmpc2 config override, e.g. --agent-set batch_size=4096 (repeatable)")
     args = p.parse_args(argv)
     import yaml
 
-    args.overrides = {}
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep:
-            p.error(f"--set {item!r}: expected KEY=VALUE")
-        args.overrides[key] = yaml.safe_load(value)
+    def pairs(items: list[str], flag: str) -> dict:
+        out = {}
+        for item in items:
+            key, sep, value = item.partition("=")
+            if not sep:
+                p.error(f"{flag} {item!r}: expected KEY=VALUE")
+            out[key] = yaml.safe_load(value)
+        return out
+
+    args.overrides = pairs(args.set, "--set")
+    args.agent_overrides = pairs(args.agent_set, "--agent-set")
     from locomimic.cli.common import ConfigError, resolve_device
 
     try:
@@ -173,6 +230,10 @@ def main(argv: list[str] | None = None) -> None:
     except (ConfigError, KeyError, ValueError) as e:
         print(f"locomimic-bench: error: {e}", file=sys.stderr)
         sys.exit(2)
+    if str(args.device).startswith("cuda"):
+        import torch
+
+        result["peak_gpu_memory_gb"] = torch.cuda.max_memory_allocated() / 2**30
     record = {"bench": args.bench, "model": args.model, "num_envs": args.num_envs, **_environment(args.device), **result}
     print(f"locomimic-bench {args.bench} | {args.model} | {args.num_envs} envs | {record['card']} ({record['device']})")
     for key, value in result.items():

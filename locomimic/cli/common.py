@@ -135,13 +135,14 @@ def config_hash(resolved: dict) -> str:
 
 def new_run_dir(resolved: dict) -> Path:
     stamp = dt.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
-    path = Path(resolved["runs_root"]) / resolved["task"] / resolved["agent"]["runner"] / f"{stamp}-{config_hash(resolved)}"
+    path = Path(resolved["runs_root"]) / resolved["task"] / resolved["agent_choice"] / f"{stamp}-{config_hash(resolved)}"
     path.mkdir(parents=True, exist_ok=False)
     return path
 
 
-def latest_run_dir(runs_root: str | Path, task: str, runner: str) -> Path | None:
-    root = Path(runs_root) / task / runner
+def latest_run_dir(runs_root: str | Path, task: str, agent: str) -> Path | None:
+    """The newest run folder of ``task`` trained with ``agent`` (the ``agent=`` choice: sac and meansac apart)."""
+    root = Path(runs_root) / task / agent
     runs = sorted(p for p in root.glob("*") if p.is_dir()) if root.is_dir() else []
     return runs[-1] if runs else None
 

@@ -44,13 +44,13 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str) -> Path | None
     from locomimic.rl import distributed
 
     main = distributed.is_main_process()
-    runner_name = resolved["agent"]["runner"]
+    agent = resolved["agent_choice"]
     checkpoint = None
     run_dir = None
     if cfg.resume:  # every rank loads the checkpoint (optimizer state too), so it must be visible to all
-        run_dir = Path(cfg.run_dir) if cfg.run_dir else latest_run_dir(cfg.runs_root, cfg.task, runner_name)
+        run_dir = Path(cfg.run_dir) if cfg.run_dir else latest_run_dir(cfg.runs_root, cfg.task, agent)
         if run_dir is None or not run_dir.is_dir():
-            raise ConfigError(f"resume=true: no run of {cfg.task}/{runner_name} under {cfg.runs_root} (or run_dir)")
+            raise ConfigError(f"resume=true: no run of {cfg.task}/{agent} under {cfg.runs_root} (or run_dir)")
         checkpoint = latest_checkpoint(run_dir)
         if checkpoint is None:
             raise ConfigError(f"resume=true: {run_dir} holds no model_<iteration>.pt checkpoint")
@@ -64,7 +64,6 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str) -> Path | None
             yaml.safe_dump(cfg_to_dict(env_cfg), f, sort_keys=False)
     if main:
         ranks = f" x {distributed.world_size()} ranks" if distributed.is_distributed() else ""
-        agent = resolved["agent_choice"]
         print(f"[locomimic] task {cfg.task} | agent {agent} | device {device}{ranks} | run {run_dir}", flush=True)
     env_cfg.seed = distributed.rank_seed(int(cfg.seed))
     torch.manual_seed(env_cfg.seed)

@@ -79,8 +79,10 @@ def export_policy(
     """What every runner's ``export_onnx`` does: export ``module`` with the env's deployment metadata
     (when ``env`` is a manager-based env), check onnxruntime against torch, return the max error.
 
-    ``probe`` defaults to wide-ranged random observations, which also exercise normalisers and
-    saturating output squashes.
+    ``probe`` should be observations the env produced (the runners pass their latest batch); it
+    defaults to wide-ranged random observations, which also exercise normalisers and saturating
+    output squashes, but can amplify float rounding past ``atol`` through a normaliser whose
+    statistics saw nearly constant inputs.
     """
     meta = env_metadata(env) if env is not None and hasattr(env, "observation_manager") else {}
     meta.update(metadata or {})

@@ -1,0 +1,92 @@
+#!/usr/bin/env bash
+# The GPU acceptance runs, one phase per device call (each ends inside the 10-minute limit of a call).
+# After staging (../shared/hooks/gpu/stage, and the mjlab stack with
+# GPU_NAME=mjlab GPU_PINS=benchmarks/mjlab_gpu_pins.txt), on the GPU machine:
+#
+#   bash benchmarks/gpu_session.sh install     # locomimic (and pytest) into the staged site; the card
+#   bash benchmarks/gpu_session.sh bench       # mjlab side by side, env/sim/ppo/sac/tdmpc2 benches, GPU tests
+#   bash benchmarks/gpu_session.sh tracking    # PPO on G1 tracking, 4096 envs, walk clip, then locomimic-eval
+#   bash benchmarks/gpu_session.sh offpolicy   # SAC and MeanSAC (same budget), TD-MPC2, walker pipeline
+#
+# Each phase writes <phase>.log and <phase>.tar (JSON, metrics, eval results) into $OUT (default gpu_out).
+# CLIP is the LAFAN1 dance clip (CSV) for the side-by-side run; TRAIN_MIN the tracking run's minutes.
+set -u
+PHASE=${1:?phase: install | bench | tracking | offpolicy}
+OUT=${OUT:-gpu_out}; mkdir -p "$OUT"; OUT=$(cd "$OUT" && pwd)
+CLIP=${CLIP:-.gpu/data/dance.csv}
+RUNS=/root/runs
+RES=/root/results/$PHASE; mkdir -p "$RES" "$RUNS"
+export PYTHONPATH=/root/gpu/site PYTHONUNBUFFERED=1 WANDB_MODE=offline
+LOG="$OUT/$PHASE.log"
+exec > >(tee -a "$LOG") 2>&1
+quiet() { grep -v "^Module \|^Warp \|^Warp CUDA" || true; }
+save() { tar cf "$OUT/$PHASE.tar" -C "$RES" . 2>/dev/null; }  # after every step: a killed call keeps what ran
+step() { save; echo; echo "=== $* ($(date +%T))"; }
+bench() { local t=$1; shift; timeout "$t" python3 -m locomimic.cli.bench "$@" 2>&1 | quiet; }
+finish() { save; echo "=== done $PHASE ($(date +%T))"; }
+
+case "$PHASE" in
+install)
+  python3 -m pip install -q --no-deps --target /root/gpu/site .gpu/extra/*.whl 2>&1 | tail -2
+  python3 -m pip install -q --no-deps --no-build-isolation -e . 2>&1 | tail -3
+  nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
+  python3 -c "import locomimic, mujoco, mujoco_warp, warp, torch; print('locomimic ok | torch', torch.__version__, '| mujoco', mujoco.__version__, '| warp', warp.__version__)"
+  ;;
+bench)
+  step "ours vs mjlab, G1 tracking, dance clip, 4096 envs"
+  timeout 300 python3 benchmarks/side_by_side.py --mjlab-python python3 --device cuda --num-envs 4096 \
+      --mjlab-pythonpath "$PWD/benchmarks/mjlab_shim:/root/mjlab/site:/root/gpu/site" --clip "$CLIP" \
+      --steps 50 --repeats 3 --rounds 2 --json "$RES/side_by_side_4096.json" 2>&1 | quiet
+  step "passive walker env"
+  for n in 65536 262144; do bench 90 env --task PassiveWalker --num-envs $n --steps 100 --json "$RES/env_walker_$n.json"; done
+  step "G1 tracking: physics, PPO iteration, SAC / MeanSAC updates, TD-MPC2 planning"
+  bench 60 sim --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --json "$RES/sim_g1_4096.json"
+  bench 90 ppo --task Tracking-Flat-G1 --num-envs 4096 --repeats 3 --json "$RES/ppo_g1_4096.json"
+  bench 60 sac --task Tracking-Flat-G1 --num-envs 4096 --steps 20 --repeats 3 --json "$RES/sac_g1_4096.json"
+  bench 60 sac --agent meansac --task Tracking-Flat-G1 --num-envs 4096 --steps 20 --repeats 3 --json "$RES/meansac_g1_4096.json"
+  bench 90 tdmpc2 --task Tracking-Flat-G1 --num-envs 512 --steps 10 --repeats 3 --json "$RES/tdmpc2_g1_512.json"
+  step "GPU-marked tests"
+  timeout 120 python3 -m pytest -q -m gpu tests/ -p no:cacheprovider 2>&1 | tail -6
+  step "Cartpole physics"
+  for n in 4096 16384; do bench 40 sim --task Cartpole --num-envs $n --steps 200 --json "$RES/sim_cartpole_$n.json"; done
+  finish
+  ;;
+tracking)
+  step "PPO, Tracking-Flat-G1, 4096 envs, walk clip, ${TRAIN_MIN:-7.5} min"
+  timeout 560 python3 -m locomimic.cli.train task=Tracking-Flat-G1 env.num_envs=4096 iterations=100000 \
+      time_limit_min=${TRAIN_MIN:-7.5} runs_root=$RUNS logger=tensorboard 2>&1 | quiet
+  run=$(ls -d $RUNS/Tracking-Flat-G1/ppo/* | tail -1)
+  step "locomimic-eval $run"
+  timeout 60 python3 -m locomimic.cli.eval run_dir="$run" num_envs=1024 output="$RES/eval_tracking_ppo.json" 2>&1 | quiet
+  cp "$run"/config.yaml "$run"/policy.onnx "$RES"/ 2>/dev/null
+  cp "$(ls -t "$run"/model_*.pt | head -1)" "$RES"/ 2>/dev/null
+  find "$run" -name "events.out.tfevents*" -exec cp {} "$RES"/ \;
+  finish
+  ;;
+offpolicy)
+  step "SAC and MeanSAC (4096 envs), TD-MPC2 (512 envs), walker pipeline: concurrently on one GPU"
+  M=${TRAIN_MIN:-5.5}
+  for a in sac meansac; do
+    timeout 480 python3 -m locomimic.cli.train task=Tracking-Flat-G1 agent=$a env.num_envs=4096 iterations=${SAC_ITS:-4000} \
+        time_limit_min=$M runs_root=$RUNS logger=none > "$RES/train_$a.log" 2>&1 &
+  done
+  timeout 480 python3 -m locomimic.cli.train task=Tracking-Flat-G1 agent=tdmpc2 env.num_envs=512 iterations=100000 \
+      time_limit_min=$M runs_root=$RUNS logger=none > "$RES/train_tdmpc2.log" 2>&1 &
+  timeout 480 python3 -m locomimic.cli.pipeline passive_walker --set device=cuda --set video=false \
+      --set runs_root=$RUNS > "$RES/walker_pipeline.log" 2>&1 &
+  wait
+  for a in sac meansac tdmpc2; do
+    run=$(ls -d $RUNS/Tracking-Flat-G1/$a/* 2>/dev/null | tail -1)
+    [ -n "$run" ] || { echo "no $a run"; continue; }
+    grep -v "^Module \|^Warp " "$RES/train_$a.log" | tail -4
+    cp "$run/metrics.jsonl" "$RES/metrics_$a.jsonl" 2>/dev/null
+    step "locomimic-eval $a"
+    timeout 60 python3 -m locomimic.cli.eval run_dir="$run" num_envs=1024 output="$RES/eval_$a.json" 2>&1 | quiet | tail -8
+  done
+  tail -25 "$RES/walker_pipeline.log"
+  w=$(ls -d $RUNS/PassiveWalker/pipeline/* 2>/dev/null | tail -1)
+  [ -n "$w" ] && find "$w" -maxdepth 1 \( -name "*.json" -o -name "*.md" -o -name "*.csv" \) -exec cp {} "$RES"/ \;
+  finish
+  ;;
+*) echo "unknown phase $PHASE"; exit 2 ;;
+esac
