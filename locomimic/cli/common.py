@@ -133,9 +133,10 @@ def config_hash(resolved: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:8]
 
 
-def new_run_dir(resolved: dict) -> Path:
+def new_run_dir(resolved: dict, kind: str) -> Path:
+    """``<runs_root>/<task>/<kind>/<time>-<config hash>/``; ``kind`` is the agent choice or ``pipeline``."""
     stamp = dt.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
-    path = Path(resolved["runs_root"]) / resolved["task"] / resolved["agent_choice"] / f"{stamp}-{config_hash(resolved)}"
+    path = Path(resolved["runs_root"]) / resolved["task"] / kind / f"{stamp}-{config_hash(resolved)}"
     path.mkdir(parents=True, exist_ok=False)
     return path
 

@@ -47,9 +47,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     from locomimic.cli.common import new_run_dir
 
-    resolved = {"runs_root": cfg.runs_root, "task": task, "agent": {"runner": "pipeline"},
-                "pipeline": OmegaConf.to_container(cfg), "compare": args.compare}  # fmt: skip
-    out = args.out or new_run_dir(resolved)
+    resolved = {"runs_root": cfg.runs_root, "task": task, "pipeline": OmegaConf.to_container(cfg),
+                "compare": args.compare}
+    out = args.out or new_run_dir(resolved, "pipeline")
     out.mkdir(parents=True, exist_ok=True)
     OmegaConf.save(OmegaConf.create({**resolved, "runs_root": str(cfg.runs_root)}), out / "config.yaml")
     print(f"[locomimic-pipeline] {args.pipeline} -> {out}", flush=True)

@@ -55,7 +55,7 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str) -> Path | None
         if checkpoint is None:
             raise ConfigError(f"resume=true: {run_dir} holds no model_<iteration>.pt checkpoint")
     elif main:
-        run_dir = new_run_dir(resolved)
+        run_dir = new_run_dir(resolved, agent)
         with open(run_dir / "config.yaml", "w") as f:
             yaml.safe_dump(resolved, f, sort_keys=False)
         from locomimic.utils.config import cfg_to_dict
