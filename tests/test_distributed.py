@@ -142,8 +142,8 @@ def _worker(out: Path) -> None:
             runner.save(cwd.parent / f"{agent}_before{rank}.pt")
             runner_learn = runner.learn
 
-            def learn(num_iterations):
-                runner_learn(num_iterations)
+            def learn(num_iterations, deadline=None):
+                runner_learn(num_iterations, deadline=deadline)
                 runner.save(cwd.parent / f"{agent}_after{rank}.pt")
 
             runner.learn = learn
