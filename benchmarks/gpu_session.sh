@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The GPU acceptance runs, one phase per device call (each ends inside the 10-minute limit of a call).
 # After staging (../shared/hooks/gpu/stage, and the mjlab stack with
-# GPU_NAME=mjlab GPU_PINS=benchmarks/mjlab_gpu_pins.txt), on the GPU machine:
+# GPU_NAME=mjlab GPU_PINS=benchmarks/mjlab_gpu_pins.txt) and copying the chunks to /root/gpu and
+# /root/mjlab (one device call per chunk), on the GPU machine:
 #
 #   bash benchmarks/gpu_session.sh install     # locomimic (and pytest) into the staged site; the card
 #   bash benchmarks/gpu_session.sh bench       # mjlab side by side, env/sim/ppo/sac/tdmpc2 benches, GPU tests
@@ -19,7 +20,7 @@ RES=/root/results/$PHASE; mkdir -p "$RES" "$RUNS"
 export PYTHONPATH=/root/gpu/site PYTHONUNBUFFERED=1 WANDB_MODE=offline
 LOG="$OUT/$PHASE.log"
 exec > >(tee -a "$LOG") 2>&1
-quiet() { grep -v "^Module \|^Warp \|^Warp CUDA" || true; }
+quiet() { grep -v "^Module \|^Warp \|^Warp CUDA\|limit reached - please increase\|To disable the print warning" || true; }
 save() { tar cf "$OUT/$PHASE.tar" -C "$RES" . 2>/dev/null; }  # after every step: a killed call keeps what ran
 step() { save; echo; echo "=== $* ($(date +%T))"; }
 bench() { local t=$1; shift; timeout "$t" python3 -m locomimic.cli.bench "$@" 2>&1 | quiet; }
@@ -27,28 +28,53 @@ finish() { save; echo "=== done $PHASE ($(date +%T))"; }
 
 case "$PHASE" in
 install)
+  # Unstage both stacks (the chunks copied to /root/gpu and /root/mjlab). pip rejects the staged
+  # warp-lang wheel (an empty row in its rewritten RECORD), so warp is unpacked as the zip it is.
+  for name in gpu mjlab; do
+    [ -d /root/$name ] && [ ! -f /root/$name/site/.done ] || continue
+    (cd /root/$name && cat chunk.* | tar xf - \
+      && python3 -m pip install -q --no-index --no-deps --no-compile --upgrade --target site \
+           $(ls wheels/*.whl | grep -v warp_lang) \
+      && python3 -c "import glob, zipfile; [zipfile.ZipFile(w).extractall('site') for w in glob.glob('wheels/warp_lang-*.whl')]" \
+      && touch site/.done && echo "unstaged /root/$name/site")
+  done
   python3 -m pip install -q --no-deps --target /root/gpu/site .gpu/extra/*.whl 2>&1 | tail -2
   python3 -m pip install -q --no-deps --no-build-isolation -e . 2>&1 | tail -3
   nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
   python3 -c "import locomimic, mujoco, mujoco_warp, warp, torch; print('locomimic ok | torch', torch.__version__, '| mujoco', mujoco.__version__, '| warp', warp.__version__)"
   ;;
-bench)
-  step "ours vs mjlab, G1 tracking, dance clip, 4096 envs"
-  timeout 300 python3 benchmarks/side_by_side.py --mjlab-python python3 --device cuda --num-envs 4096 \
-      --mjlab-pythonpath "$PWD/benchmarks/mjlab_shim:/root/mjlab/site:/root/gpu/site" --clip "$CLIP" \
-      --steps 50 --repeats 3 --rounds 2 --json "$RES/side_by_side_4096.json" 2>&1 | quiet
-  step "passive walker env"
-  for n in 65536 262144; do bench 90 env --task PassiveWalker --num-envs $n --steps 100 --json "$RES/env_walker_$n.json"; done
-  step "G1 tracking: physics, PPO iteration, SAC / MeanSAC updates, TD-MPC2 planning"
-  bench 60 sim --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --json "$RES/sim_g1_4096.json"
-  bench 90 ppo --task Tracking-Flat-G1 --num-envs 4096 --repeats 3 --json "$RES/ppo_g1_4096.json"
-  bench 60 sac --task Tracking-Flat-G1 --num-envs 4096 --steps 20 --repeats 3 --json "$RES/sac_g1_4096.json"
-  bench 60 sac --agent meansac --task Tracking-Flat-G1 --num-envs 4096 --steps 20 --repeats 3 --json "$RES/meansac_g1_4096.json"
-  bench 90 tdmpc2 --task Tracking-Flat-G1 --num-envs 512 --steps 10 --repeats 3 --json "$RES/tdmpc2_g1_512.json"
-  step "GPU-marked tests"
-  timeout 120 python3 -m pytest -q -m gpu tests/ -p no:cacheprovider 2>&1 | tail -6
-  step "Cartpole physics"
-  for n in 4096 16384; do bench 40 sim --task Cartpole --num-envs $n --steps 200 --json "$RES/sim_cartpole_$n.json"; done
+bench)  # BENCH_ITEMS picks and orders the items (default: all)
+  for item in ${BENCH_ITEMS:-side_by_side tests walker tdmpc2 g1 cartpole}; do
+    case $item in
+    side_by_side)
+      step "ours vs mjlab, G1 tracking, dance clip, 4096 envs"
+      timeout 300 python3 benchmarks/side_by_side.py --mjlab-python python3 --device cuda --num-envs 4096 \
+          --mjlab-pythonpath "$PWD/benchmarks/mjlab_shim:/root/mjlab/site:/root/gpu/site" --clip "$CLIP" \
+          --steps 50 --repeats 3 --rounds ${ROUNDS:-2} --json "$RES/side_by_side_4096.json" 2>&1 | quiet ;;
+    tests)
+      step "GPU-marked tests"
+      timeout 120 python3 -m pytest -q -m gpu tests/ -p no:cacheprovider 2>&1 | tail -15 ;;
+    walker)
+      step "passive walker env"
+      for n in ${WALKER_ENVS:-65536 262144}; do
+        bench 150 env --task PassiveWalker --num-envs $n --steps 100 --repeats 3 --json "$RES/env_walker_$n.json"
+      done ;;
+    tdmpc2)
+      step "TD-MPC2 planning latency and updates, 512 envs"
+      bench 150 tdmpc2 --task Tracking-Flat-G1 --num-envs 512 --steps 4 --repeats 3 --json "$RES/tdmpc2_g1_512.json" ;;
+    g1)
+      step "G1 tracking: physics, env, PPO iteration, SAC / MeanSAC updates"
+      bench 60 sim --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --json "$RES/sim_g1_4096.json"
+      bench 60 env --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --json "$RES/env_g1_4096.json"
+      bench 90 ppo --task Tracking-Flat-G1 --num-envs 4096 --repeats 3 --json "$RES/ppo_g1_4096.json"
+      bench 60 sac --task Tracking-Flat-G1 --num-envs 4096 --steps 20 --repeats 3 --json "$RES/sac_g1_4096.json"
+      bench 60 sac --agent meansac --task Tracking-Flat-G1 --num-envs 4096 --steps 20 --repeats 3 \
+          --json "$RES/meansac_g1_4096.json" ;;
+    cartpole)
+      step "Cartpole physics"
+      for n in 4096 16384; do bench 40 sim --task Cartpole --num-envs $n --steps 200 --json "$RES/sim_cartpole_$n.json"; done ;;
+    esac
+  done
   finish
   ;;
 tracking)

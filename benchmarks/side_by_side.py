@@ -40,7 +40,9 @@ def _ours(npz: Path, num_envs: int, device: str, steps: int, repeats: int) -> di
 
 
 def _mjlab_env(device: str, pythonpath: str | None) -> dict:
-    env = dict(os.environ, WANDB_MODE="disabled")
+    # mjlab defaults MUJOCO_GL to egl, and mujoco's import then fails where no EGL library is installed
+    # (the GPU machine); the benchmark never renders.
+    env = dict(os.environ, WANDB_MODE="disabled", MUJOCO_GL="disable")
     if device == "cpu":
         env["CUDA_VISIBLE_DEVICES"] = ""
     if pythonpath is not None:

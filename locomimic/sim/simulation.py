@@ -184,10 +184,11 @@ class Simulation:
         graph = self._graphs.get(key)
         if graph is None:
             with wp.ScopedDevice(self.wp_device):
-                fn()  # warm-up compiles and loads every kernel before capture
+                fn()  # this call's work; it also compiles and loads every kernel before the capture
                 with wp.ScopedCapture() as capture:
-                    fn()
-            graph = self._graphs[key] = capture.graph
+                    fn()  # recorded only: a capturing stream runs nothing
+            self._graphs[key] = capture.graph
+            return
         wp.capture_launch(graph)
 
     def step(self, substeps: int = 1) -> None:
