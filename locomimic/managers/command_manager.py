@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from locomimic.managers.manager_base import active
+from locomimic.managers.manager_base import active, masked_mean
 from locomimic.managers.manager_term_config import CommandTermCfg
 
 
@@ -73,11 +73,10 @@ class CommandManager:
             term.compute(dt)
 
     def reset(self, env_mask: torch.Tensor) -> dict[str, torch.Tensor]:
-        from locomimic.managers.manager_base import masked_mean
-
         log = {}
         for name, term in self._terms.items():
-            for key, value in term.metrics.items():
-                log[f"Metrics/{name}/{key}"] = masked_mean(value, env_mask)
+            if term.metrics:  # one reduction for all of a term's metrics
+                means = masked_mean(torch.stack(list(term.metrics.values()), dim=-1), env_mask)
+                log.update({f"Metrics/{name}/{key}": means[k] for k, key in enumerate(term.metrics)})
             log.update(term.reset(env_mask))
         return log

@@ -51,6 +51,11 @@ def active(terms: dict[str, Any]) -> dict[str, Any]:
 
 
 def masked_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """Mean of ``x`` over ``mask`` as a device scalar (0 when the mask is empty); no host sync."""
+    """Mean over the envs where ``mask`` ([num_envs] bool) is set, 0 where none is; no host sync.
+
+    ``x [num_envs]`` gives a device scalar, ``x [num_envs, K]`` the ``K`` column means at once (one
+    reduction for every term of a manager instead of one per term).
+    """
     m = mask.float()
-    return (x * m).sum() / m.sum().clamp_min(1.0)
+    weights = m if x.dim() == 1 else m.unsqueeze(-1)
+    return (x * weights).sum(0) / m.sum().clamp_min(1.0)

@@ -14,9 +14,11 @@ class RewardManager:
         self.cfgs = {k: v for k, v in active(cfg).items() if v.weight != 0.0}
         self._terms = {name: build_term(name, c, env, "rewards") for name, c in self.cfgs.items()}
         n = env.num_envs
-        self.episode_sums = {name: torch.zeros(n, device=env.device) for name in self._terms}
         self.step_reward = torch.zeros(n, len(self._terms), device=env.device)
         """The last step's weighted, dt-scaled value of each term, ``[num_envs, num_terms]``."""
+        self._sums = torch.zeros(n, len(self._terms), device=env.device)
+        self.episode_sums = {name: self._sums[:, k] for k, name in enumerate(self._terms)}
+        """Each term's sum over the running episode, ``[num_envs]`` (views of one table)."""
         self.reward = torch.zeros(n, device=env.device)
 
     @property
@@ -25,21 +27,17 @@ class RewardManager:
 
     def compute(self, dt: float) -> torch.Tensor:
         """``sum_i w_i * r_i(env) * dt``, ``[num_envs]``."""
-        self.reward.zero_()
         for k, (name, term) in enumerate(self._terms.items()):
             c = self.cfgs[name]
-            value = term(self.env, **c.params) * (c.weight * dt)
-            self.step_reward[:, k] = value
-            self.episode_sums[name] += value
-            self.reward += value
+            torch.mul(term(self.env, **c.params), c.weight * dt, out=self.step_reward[:, k])
+        self._sums += self.step_reward
+        torch.sum(self.step_reward, dim=1, out=self.reward)
         return self.reward
 
     def reset(self, env_mask: torch.Tensor) -> dict[str, torch.Tensor]:
         """Per-term episode sums of the finishing episodes, normalised per second, as device scalars."""
-        seconds = self.env.max_episode_length_s
-        log = {}
-        for name, term in self._terms.items():
-            log[f"Episode_Reward/{name}"] = masked_mean(self.episode_sums[name], env_mask) / seconds
-            self.episode_sums[name].masked_fill_(env_mask, 0.0)
+        means = masked_mean(self._sums, env_mask) / self.env.max_episode_length_s
+        self._sums.masked_fill_(env_mask.unsqueeze(-1), 0.0)
+        for term in self._terms.values():
             reset_term(term, env_mask)
-        return log
+        return {f"Episode_Reward/{name}": means[k] for k, name in enumerate(self._terms)}

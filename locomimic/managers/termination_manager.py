@@ -16,7 +16,9 @@ class TerminationManager:
         n = env.num_envs
         self.terminated = torch.zeros(n, dtype=torch.bool, device=env.device)
         self.truncated = torch.zeros(n, dtype=torch.bool, device=env.device)
-        self.term_dones = {name: torch.zeros(n, dtype=torch.bool, device=env.device) for name in self._terms}
+        self._dones = torch.zeros(n, len(self._terms), dtype=torch.bool, device=env.device)
+        self.term_dones = {name: self._dones[:, k] for k, name in enumerate(self._terms)}
+        """Each term's verdict of the last step, ``[num_envs]`` (views of one table)."""
 
     @property
     def term_names(self) -> list[str]:
@@ -42,7 +44,7 @@ class TerminationManager:
         return self.terminated | self.truncated
 
     def reset(self, env_mask: torch.Tensor) -> dict[str, torch.Tensor]:
-        log = {f"Episode_Termination/{n}": masked_mean(d.float(), env_mask) for n, d in self.term_dones.items()}
+        rates = masked_mean(self._dones.float(), env_mask)
         for term in self._terms.values():
             reset_term(term, env_mask)
-        return log
+        return {f"Episode_Termination/{name}": rates[k] for k, name in enumerate(self._terms)}

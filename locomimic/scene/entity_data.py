@@ -95,8 +95,22 @@ class Entity:
         self.data = EntityData(self, sim)
 
 
+def _index(ids: list[int], device) -> slice | torch.Tensor:
+    """Consecutive ids as a ``slice`` (indexing with it is a free view, not a gather kernel), others
+    as a long tensor; ids that are all one value as a one-wide slice, which broadcasts."""
+    if ids and ids == list(range(ids[0], ids[0] + len(ids))):
+        return slice(ids[0], ids[0] + len(ids))
+    if ids and all(i == ids[0] for i in ids):
+        return slice(ids[0], ids[0] + 1)
+    return torch.tensor(ids, dtype=torch.long, device=device)
+
+
 class EntityData:
-    """Batched state of one entity, read from the simulator views (always current, never cached)."""
+    """Batched state of one entity, read from the simulator views (always current, never cached).
+
+    Quantities over consecutive bodies / joints are views of the simulator buffers: treat them as
+    read-only and ``clone()`` what must outlive the next step.
+    """
 
     def __init__(self, entity: Entity, sim):
         dev = sim.device
@@ -104,15 +118,14 @@ class EntityData:
         self._d = sim.data
         self.entity = entity
         self.num_envs = sim.num_envs
-        idx = lambda x: torch.tensor(x, dtype=torch.long, device=dev)  # noqa: E731
-        self.body_ids = idx(entity.body_ids)
-        self.joint_qpos_adr = idx(entity.joint_qpos_adr)
-        self.joint_dof_adr = idx(entity.joint_dof_adr)
-        self.actuator_ids = idx(entity.actuator_ids)
-        self.actuator_joint_ids = idx(entity.actuator_joint_ids)
-        self.site_ids = idx(entity.site_ids)
+        self.body_ids = _index(entity.body_ids, dev)
+        self.joint_qpos_adr = _index(entity.joint_qpos_adr, dev)
+        self.joint_dof_adr = _index(entity.joint_dof_adr, dev)
+        self.actuator_ids = _index(entity.actuator_ids, dev)
+        self.actuator_joint_ids = _index(entity.actuator_joint_ids, dev)
+        self.site_ids = _index(entity.site_ids, dev)
         self.root_subtree = int(sim.mj_model.body_rootid[entity.root_body_id])
-        self.body_root_ids = idx(sim.mj_model.body_rootid[entity.body_ids].tolist())
+        self.body_root_ids = _index(sim.mj_model.body_rootid[entity.body_ids].tolist(), dev)
         n = self.num_envs
         self.default_joint_pos = torch.tensor(entity.default_joint_pos_list, device=dev).repeat(n, 1)
         self.default_joint_vel = torch.tensor(entity.default_joint_vel_list, device=dev).repeat(n, 1)

@@ -9,28 +9,65 @@ from __future__ import annotations
 
 import torch
 
+# Bilinear maps as tables over the 16 products q_i p_j (index 4 i + j): ``out_k = sum_ij T[4i+j, k] q_i p_j``.
+# One broadcast product and one reduction replace the ~30 element-wise kernels of the written-out
+# formulas (launch overhead dominates these ops at any batch size the env runs). No matmul, so
+# TF32 settings (``torch.set_float32_matmul_precision``) cannot touch rotation math.
+_HAMILTON = [  # (i, j, k, sign): the product a * b
+    (0, 0, 0, 1), (1, 1, 0, -1), (2, 2, 0, -1), (3, 3, 0, -1),
+    (0, 1, 1, 1), (1, 0, 1, 1), (2, 3, 1, 1), (3, 2, 1, -1),
+    (0, 2, 2, 1), (1, 3, 2, -1), (2, 0, 2, 1), (3, 1, 2, 1),
+    (0, 3, 3, 1), (1, 2, 3, 1), (2, 1, 3, -1), (3, 0, 3, 1),
+]
+_ROTATION = [  # (i, j, k, coefficient): the row-major rotation matrix of a unit quaternion from q_i q_j
+    (0, 0, 0, 1), (1, 1, 0, 1), (2, 2, 0, -1), (3, 3, 0, -1),   # ww + xx - yy - zz
+    (1, 2, 1, 2), (0, 3, 1, -2),                                # 2 (xy - wz)
+    (1, 3, 2, 2), (0, 2, 2, 2),                                 # 2 (xz + wy)
+    (1, 2, 3, 2), (0, 3, 3, 2),                                 # 2 (xy + wz)
+    (0, 0, 4, 1), (1, 1, 4, -1), (2, 2, 4, 1), (3, 3, 4, -1),   # ww - xx + yy - zz
+    (2, 3, 5, 2), (0, 1, 5, -2),                                # 2 (yz - wx)
+    (1, 3, 6, 2), (0, 2, 6, -2),                                # 2 (xz - wy)
+    (2, 3, 7, 2), (0, 1, 7, 2),                                 # 2 (yz + wx)
+    (0, 0, 8, 1), (1, 1, 8, -1), (2, 2, 8, -1), (3, 3, 8, 1),   # ww - xx - yy + zz
+]
+_CONSTANTS: dict[tuple, torch.Tensor] = {}
+
+
+def _constant(name: str, like: torch.Tensor, build) -> torch.Tensor:
+    """``build()`` (a CPU tensor) on ``like``'s device and dtype, made once per device and dtype."""
+    key = (name, like.device, like.dtype)
+    value = _CONSTANTS.get(key)
+    if value is None:
+        value = _CONSTANTS[key] = build().to(device=like.device, dtype=like.dtype)
+    return value
+
+
+def _table(name: str, entries: list, outputs: int, like: torch.Tensor) -> torch.Tensor:
+    def build() -> torch.Tensor:
+        table = torch.zeros(16, outputs)
+        for i, j, k, c in entries:
+            table[4 * i + j, k] = c
+        return table
+
+    return _constant(name, like, build)
+
+
+def _bilinear(a: torch.Tensor, b: torch.Tensor, table: torch.Tensor) -> torch.Tensor:
+    products = (a.unsqueeze(-1) * b.unsqueeze(-2)).flatten(-2)  # [..., 16]
+    return (products.unsqueeze(-1) * table).sum(-2)
+
 
 def normalize(x: torch.Tensor, eps: float = 1e-9) -> torch.Tensor:
     return x / x.norm(dim=-1, keepdim=True).clamp_min(eps)
 
 
 def quat_conjugate(q: torch.Tensor) -> torch.Tensor:
-    return torch.cat((q[..., :1], -q[..., 1:]), dim=-1)
+    return q * _constant("conjugate", q, lambda: torch.tensor([1.0, -1.0, -1.0, -1.0]))
 
 
 def quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """Hamilton product ``a * b``."""
-    aw, ax, ay, az = a.unbind(-1)
-    bw, bx, by, bz = b.unbind(-1)
-    return torch.stack(
-        (
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ),
-        dim=-1,
-    )
+    return _bilinear(a, b, _table("hamilton", _HAMILTON, 4, a))
 
 
 def quat_apply(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
@@ -75,15 +112,7 @@ def quat_error_magnitude(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 
 def quat_to_matrix(q: torch.Tensor) -> torch.Tensor:
     """Rotation matrix ``[..., 3, 3]`` of unit quaternion ``q``."""
-    w, x, y, z = q.unbind(-1)
-    return torch.stack(
-        (
-            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-        ),
-        dim=-1,
-    ).reshape(q.shape[:-1] + (3, 3))
+    return _bilinear(q, q, _table("rotation", _ROTATION, 9, q)).unflatten(-1, (3, 3))
 
 
 def matrix_first_two_columns(q: torch.Tensor) -> torch.Tensor:
