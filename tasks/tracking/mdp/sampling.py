@@ -71,6 +71,7 @@ class MotionSampler:
         self.failures = torch.zeros(self.num_bins, device=dev)
         """Moving average of failures per env step, per bin."""
         self._new_failures = torch.zeros(self.num_bins, device=dev)
+        self._probabilities: tuple[int, torch.Tensor] | None = None  # (failures._version, result)
 
     def bin_of(self, clip_ids: torch.Tensor, times: torch.Tensor) -> torch.Tensor:
         """Flat bin index ``[N]`` of motion times ``times [N]`` in clips ``clip_ids [N]``."""
@@ -91,13 +92,19 @@ class MotionSampler:
         """``[B]`` start-bin distribution of the current mode (sums to 1)."""
         if self.mode != "adaptive":
             return self.uniform
+        # several readers per env step (resets, restarts, the entropy metric); recompute only after the
+        # failures changed (torch bumps a tensor's _version on every in-place write)
+        if self._probabilities is not None and self._probabilities[0] == self.failures._version:
+            return self._probabilities[1]
         smoothed = torch.zeros_like(self.failures)
         for j, weight in self.kernel:
             smoothed[: self.num_bins - j] += weight * self.failures[j:]
         total = smoothed.sum()
         adaptive = smoothed / total.clamp_min(1e-12)
         mixed = (1.0 - self.uniform_ratio) * adaptive + self.uniform_ratio * self.uniform
-        return torch.where(total > 0, mixed, self.uniform)
+        result = torch.where(total > 0, mixed, self.uniform)
+        self._probabilities = (self.failures._version, result)
+        return result
 
     def entropy(self) -> torch.Tensor:
         """Entropy of :meth:`probabilities`, normalized to [0, 1] (1 = uniform over bins); device scalar."""
