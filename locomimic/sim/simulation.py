@@ -45,6 +45,10 @@ class SimulationCfg:
     """Shortcut: set both buffers from a contact budget per world."""
     use_cuda_graph: bool = True
     """Capture the physics substeps as a CUDA graph on GPU (ignored on CPU)."""
+    warn_solver_limits: bool = False
+    """mujoco_warp's per-step print when the solver or line search hits ``iterations`` /
+    ``ls_iterations``: expected with capped iterations (off by default); buffer overflow warnings
+    (contacts, constraint rows) stay on."""
     nan_guard: bool = True
     """Reset worlds whose state is not finite instead of propagating NaN."""
     extra_model_fields: tuple[str, ...] = field(default_factory=tuple)
@@ -101,6 +105,8 @@ class Simulation:
         nconmax, njmax = self._buffer_sizes(mj_model, cfg)
         with wp.ScopedDevice(self.wp_device):
             self.model = mjw.put_model(mj_model)
+            if not cfg.warn_solver_limits:
+                self.model.opt.warn_overflow &= ~(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
             self.wp_data = mjw.put_data(mj_model, self.mj_data, nworld=num_envs, nconmax=nconmax, njmax=njmax)
         self.nconmax, self.njmax = nconmax, njmax
         self.data = DataViews(self.wp_data)
