@@ -67,7 +67,10 @@ def test_time_limit_stops_training_early_with_checkpoint_and_export(tmp_path):
     assert sorted(p.name for p in run.glob("model_*.pt")) == ["model_1.pt"]
     assert (run / "policy.onnx").is_file()
     with pytest.raises(ConfigError, match="time_limit_min"):
-        run_train(tmp_path, "iterations=1", "time_limit_min=0")
+        run_train(tmp_path / "bad", "iterations=1", "time_limit_min=0")
+    with pytest.raises(ConfigError, match="time_limit_min"):
+        run_train(tmp_path / "bad", "iterations=1", "time_limit_min=soon")
+    assert not (tmp_path / "bad").exists()  # refused before any run folder or env exists
 
 
 def test_sac_and_meansac_runs_live_apart(tmp_path):

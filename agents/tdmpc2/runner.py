@@ -183,8 +183,6 @@ class TdMpc2Runner:
         first = self.current_iteration
         while self.current_iteration < end:
             if self.current_iteration > first and distributed.past_deadline(deadline):  # at least one iteration
-                if self.log_dir is not None and self.current_iteration % cfg.save_interval:
-                    self.save(self.log_dir / f"model_{self.current_iteration}.pt")
                 break
             it = self.current_iteration
             timed = (it + 1) % cfg.log_interval == 0 or it == end - 1
@@ -216,8 +214,10 @@ class TdMpc2Runner:
                 if distributed.is_main_process():
                     self._logger.progress(it, end, metrics)
                 sums, num_updates, window_iters, window_start = {}, 0, 0, time.perf_counter()
-            if self.log_dir is not None and (self.current_iteration % cfg.save_interval == 0 or self.current_iteration == end):
+            if self.log_dir is not None and self.current_iteration % cfg.save_interval == 0:
                 self.save(self.log_dir / f"model_{self.current_iteration}.pt")
+        if self.log_dir is not None and self.current_iteration > first and self.current_iteration % cfg.save_interval:
+            self.save(self.log_dir / f"model_{self.current_iteration}.pt")  # the last iteration, run out or stopped
 
     def close(self) -> None:
         """Flush and close the metric logger."""

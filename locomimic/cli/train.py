@@ -28,6 +28,8 @@ def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = 
     from locomimic.rl import distributed
 
     resolved, env_cfg = resolve_run_config(cfg, cli_overrides, agent_choice)
+    if cfg.time_limit_min is not None and not (isinstance(cfg.time_limit_min, (int, float)) and cfg.time_limit_min > 0):
+        raise ConfigError(f"time_limit_min={cfg.time_limit_min!r}: expected a positive number of minutes or null")
     try:
         device = distributed.rank_device(resolve_device(cfg.device))
     except ValueError as e:
@@ -73,11 +75,7 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str) -> Path | None
         runner.load(checkpoint)
         if main:
             print(f"[locomimic] resumed from {checkpoint} at iteration {runner.current_iteration}", flush=True)
-    deadline = None
-    if cfg.time_limit_min is not None:
-        if float(cfg.time_limit_min) <= 0:
-            raise ConfigError(f"time_limit_min={cfg.time_limit_min}: expected a positive number of minutes or null")
-        deadline = time.monotonic() + 60.0 * float(cfg.time_limit_min)
+    deadline = None if cfg.time_limit_min is None else time.monotonic() + 60.0 * float(cfg.time_limit_min)
     runner.learn(int(cfg.iterations), deadline=deadline)
     if cfg.export_onnx and main:
         path = run_dir / "policy.onnx"

@@ -97,11 +97,9 @@ class Entity:
 
 def _index(ids: list[int], device) -> slice | torch.Tensor:
     """Consecutive ids as a ``slice`` (indexing with it is a free view, not a gather kernel), others
-    as a long tensor; ids that are all one value as a one-wide slice, which broadcasts."""
+    as a long tensor."""
     if ids and ids == list(range(ids[0], ids[0] + len(ids))):
         return slice(ids[0], ids[0] + len(ids))
-    if ids and all(i == ids[0] for i in ids):
-        return slice(ids[0], ids[0] + 1)
     return torch.tensor(ids, dtype=torch.long, device=device)
 
 
@@ -125,7 +123,9 @@ class EntityData:
         self.actuator_joint_ids = _index(entity.actuator_joint_ids, dev)
         self.site_ids = _index(entity.site_ids, dev)
         self.root_subtree = int(sim.mj_model.body_rootid[entity.root_body_id])
-        self.body_root_ids = _index(sim.mj_model.body_rootid[entity.body_ids].tolist(), dev)
+        roots = sim.mj_model.body_rootid[entity.body_ids].tolist()
+        # an entity is one kinematic tree: one subtree com, broadcast over its bodies (no gather)
+        self._body_roots = slice(roots[0], roots[0] + 1) if len(set(roots)) == 1 else _index(roots, dev)
         n = self.num_envs
         self.default_joint_pos = torch.tensor(entity.default_joint_pos_list, device=dev).repeat(n, 1)
         self.default_joint_vel = torch.tensor(entity.default_joint_vel_list, device=dev).repeat(n, 1)
@@ -191,7 +191,7 @@ class EntityData:
     def body_lin_vel_w(self) -> torch.Tensor:  # [N, B, 3]
         # cvel's linear part is the velocity of the point at the subtree com of the body's root
         cvel = self._d.cvel[:, self.body_ids]
-        offset = self.body_pos_w - self._d.subtree_com[:, self.body_root_ids]
+        offset = self.body_pos_w - self._d.subtree_com[:, self._body_roots]
         return cvel[..., 3:] + torch.cross(cvel[..., :3], offset, dim=-1)
 
     @property
