@@ -39,6 +39,8 @@ install)
       && touch site/.done && echo "unstaged /root/$name/site")
   done
   python3 -m pip install -q --no-deps --target /root/gpu/site .gpu/extra/*.whl 2>&1 | tail -2
+  # Wheels mjlab needs beyond its pins (typeguard, asked for by tyro when it parses the converter's CLI).
+  ls .mjlab/extra/*.whl >/dev/null 2>&1 && python3 -m pip install -q --no-deps --upgrade --target /root/mjlab/site .mjlab/extra/*.whl 2>&1 | tail -2
   python3 -m pip install -q --no-deps --no-build-isolation -e . 2>&1 | tail -3
   nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
   python3 -c "import locomimic, mujoco, mujoco_warp, warp, torch; print('locomimic ok | torch', torch.__version__, '| mujoco', mujoco.__version__, '| warp', warp.__version__)"
@@ -51,17 +53,26 @@ bench)  # BENCH_ITEMS picks and orders the items (default: all)
       timeout 300 python3 benchmarks/side_by_side.py --mjlab-python python3 --device cuda --num-envs 4096 \
           --mjlab-pythonpath "$PWD/benchmarks/mjlab_shim:/root/mjlab/site:/root/gpu/site" --clip "$CLIP" \
           --steps 50 --repeats 3 --rounds ${ROUNDS:-2} --json "$RES/side_by_side_4096.json" 2>&1 | quiet ;;
+    g1env)
+      step "G1 tracking env, 4096 envs: recorded step, op-by-op step, physics alone"
+      bench 90 env --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --repeats 3 --json "$RES/env_g1_4096.json"
+      bench 90 env --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --repeats 3 --set capture_step=false \
+          --json "$RES/env_g1_4096_eager.json"
+      bench 60 sim --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --json "$RES/sim_g1_4096.json" ;;
+    ppo)
+      step "G1 tracking: PPO iteration, 4096 envs"
+      bench 90 ppo --task Tracking-Flat-G1 --num-envs 4096 --repeats 3 --json "$RES/ppo_g1_4096.json" ;;
     tests)
       step "GPU-marked tests"
-      timeout 120 python3 -m pytest -q -m gpu tests/ -p no:cacheprovider 2>&1 | tail -15 ;;
+      timeout 100 python3 -m pytest -q -m gpu tests/ -p no:cacheprovider 2>&1 | tail -15 ;;
     walker)
       step "passive walker env"
       for n in ${WALKER_ENVS:-65536 262144}; do
-        bench 150 env --task PassiveWalker --num-envs $n --steps 100 --repeats 3 --json "$RES/env_walker_$n.json"
+        bench 75 env --task PassiveWalker --num-envs $n --steps 50 --repeats 3 --json "$RES/env_walker_$n.json"
       done ;;
     tdmpc2)
       step "TD-MPC2 planning latency and updates, 512 envs"
-      bench 150 tdmpc2 --task Tracking-Flat-G1 --num-envs 512 --steps 4 --repeats 3 --json "$RES/tdmpc2_g1_512.json" ;;
+      bench 100 tdmpc2 --task Tracking-Flat-G1 --num-envs 512 --steps 4 --repeats 3 --json "$RES/tdmpc2_g1_512.json" ;;
     g1)
       step "G1 tracking: physics, env, PPO iteration, SAC / MeanSAC updates"
       bench 60 sim --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --json "$RES/sim_g1_4096.json"
@@ -90,7 +101,8 @@ tracking)
   finish
   ;;
 offpolicy)
-  step "SAC and MeanSAC (4096 envs), TD-MPC2 (512 envs), walker pipeline: concurrently on one GPU"
+  # Seven runs share the card, so their wall-clock says nothing; their curves (per env step) do.
+  step "SAC, MeanSAC, PPO on the walk and dance clips (4096 envs), TD-MPC2 on G1 and the walker (512), walker pipeline: concurrently"
   M=${TRAIN_MIN:-5.5}
   for a in sac meansac; do
     timeout 480 python3 -m locomimic.cli.train task=Tracking-Flat-G1 agent=$a env.num_envs=4096 iterations=${SAC_ITS:-4000} \
@@ -98,6 +110,13 @@ offpolicy)
   done
   timeout 480 python3 -m locomimic.cli.train task=Tracking-Flat-G1 agent=tdmpc2 env.num_envs=512 iterations=100000 \
       time_limit_min=$M runs_root=$RUNS logger=none > "$RES/train_tdmpc2.log" 2>&1 &
+  timeout 480 python3 -m locomimic.cli.train task=Tracking-Flat-G1 env.num_envs=4096 iterations=100000 \
+      time_limit_min=$M runs_root=$RUNS/walk logger=tensorboard > "$RES/train_ppo_walk.log" 2>&1 &
+  timeout 480 python3 -m locomimic.cli.train task=Tracking-Flat-G1 env.num_envs=4096 iterations=100000 \
+      +env.motion_file="$PWD/${DANCE:-.gpu/dance/dance.npz}" time_limit_min=$M runs_root=$RUNS/dance \
+      logger=tensorboard > "$RES/train_ppo_dance.log" 2>&1 &
+  timeout 480 python3 -m locomimic.cli.train task=PassiveWalker agent=tdmpc2 env.num_envs=512 iterations=100000 \
+      time_limit_min=$M runs_root=$RUNS logger=none > "$RES/train_tdmpc2_walker.log" 2>&1 &
   timeout 480 python3 -m locomimic.cli.pipeline passive_walker --set device=cuda --set video=false \
       --set runs_root=$RUNS > "$RES/walker_pipeline.log" 2>&1 &
   wait
@@ -108,6 +127,16 @@ offpolicy)
     cp "$run/metrics.jsonl" "$RES/metrics_$a.jsonl" 2>/dev/null
     step "locomimic-eval $a"
     timeout 60 python3 -m locomimic.cli.eval run_dir="$run" num_envs=1024 output="$RES/eval_$a.json" 2>&1 | quiet | tail -8
+  done
+  run=$(ls -d $RUNS/PassiveWalker/tdmpc2/* 2>/dev/null | tail -1)
+  [ -n "$run" ] && cp "$run/metrics.jsonl" "$RES/metrics_tdmpc2_walker.jsonl"
+  for clip in walk dance; do
+    run=$(ls -d $RUNS/$clip/Tracking-Flat-G1/ppo/* 2>/dev/null | tail -1)
+    [ -n "$run" ] || { echo "no ppo $clip run"; continue; }
+    grep -v "^Module \|^Warp " "$RES/train_ppo_$clip.log" | tail -4
+    find "$run" -name "events.out.tfevents*" -exec cp {} "$RES"/${clip}_ppo.tfevents \;
+    step "locomimic-eval ppo $clip"
+    timeout 60 python3 -m locomimic.cli.eval run_dir="$run" num_envs=1024 output="$RES/eval_ppo_$clip.json" 2>&1 | quiet | tail -8
   done
   tail -25 "$RES/walker_pipeline.log"
   w=$(ls -d $RUNS/PassiveWalker/pipeline/* 2>/dev/null | tail -1)

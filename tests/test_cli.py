@@ -42,6 +42,8 @@ def test_wrong_env_key_names_it(tmp_path):
         run_train(tmp_path, "task=NoSuchTask")
     with pytest.raises(ConfigError, match="expected a number"):
         run_train(tmp_path, "+env.episode_length_s=long")
+    with pytest.raises(ConfigError, match="capture_step.*expected true or false"):
+        run_train(tmp_path, "+env.capture_step=maybe")
 
 
 def test_train_writes_run_folder_and_resume_continues(tmp_path):

@@ -60,6 +60,8 @@ def _set_path(obj: Any, path: list[str], value: Any, full: str) -> None:
             current = getattr(obj, head)
             if isinstance(current, tuple) and isinstance(value, list):
                 value = tuple(value)
+            if isinstance(current, bool) and not isinstance(value, bool):
+                raise ConfigError(f"env config: {full!r}: expected true or false, got {value!r}")
             if isinstance(current, (int, float)) and not isinstance(current, bool) and not isinstance(value, (int, float)):
                 raise ConfigError(f"env config: {full!r}: expected a number, got {value!r}")
             setattr(obj, head, value)

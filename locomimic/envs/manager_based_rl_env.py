@@ -2,13 +2,18 @@
 
 One :meth:`ManagerBasedRlEnv.step` (all on the device, no host sync):
 
-    actions -> ActionManager.process -> ctrl; physics x decimation (one captured graph)
+    actions -> ActionManager.process -> ctrl; physics x decimation
     -> kinematics -> terminations, rewards (x step dt) -> auto-reset of finished worlds
     -> commands advance -> interval events -> observations
+
+On CUDA the whole step is recorded once as a CUDA graph and replayed (:mod:`.step_graph`);
+elsewhere (and with ``capture_step=False``) it runs op by op, with the physics substeps alone
+as a captured graph on CUDA.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
 
@@ -33,8 +38,13 @@ from locomimic.managers.manager_term_config import (
     RewardTermCfg,
     TerminationTermCfg,
 )
+from locomimic.envs.step_graph import StepGraph, rebound_tensors, state_tensors
 from locomimic.scene import Scene, SceneCfg
 from locomimic.sim import Simulation, SimulationCfg
+
+log = logging.getLogger(__name__)
+
+_NOT_STATE = ("obs", "extras", "_step_graphs")  # step outputs and the recordings themselves
 
 
 @dataclass(kw_only=True)
@@ -52,6 +62,9 @@ class ManagerBasedRlEnvCfg:
     """Physics steps per env step."""
     episode_length_s: float = 10.0
     seed: int = 0
+    capture_step: bool = True
+    """On CUDA, record the whole step (physics, managers, resets) as one CUDA graph and replay it
+    (see :mod:`locomimic.envs.step_graph`); ignored on CPU and for envs with curriculum terms."""
 
 
 class ManagerBasedRlEnv:
@@ -93,6 +106,8 @@ class ManagerBasedRlEnv:
         self.sim.forward()
         self.observation_manager = ObservationManager(cfg.observations, self)
         self.obs: TensorDict | None = None
+        self._step_graphs: dict[tuple[bool, bool], StepGraph | None] = {}
+        """Recorded steps by (noise on, final obs recorded); None where the step could not be recorded."""
 
     # ------------------------------------------------------------------ spaces
     @property
@@ -121,12 +136,50 @@ class ManagerBasedRlEnv:
     def step(self, action: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, torch.Tensor, dict]:
         if self.obs is None:
             self.reset()
-        self.action_manager.process(action.to(self.device))
+        action = action.to(self.device)
+        self.common_step_counter += 1
+        if not self._capturable():
+            return self._finish(*self._step(action))
+        key = (self.noise_enabled, self.record_final_obs)
+        graph = self._step_graphs.get(key, False)
+        if graph is False:  # first step with these switches: eager, and the in-place audit
+            before = state_tensors(self, skip=_NOT_STATE)
+            out = self._finish(*self._step(action))
+            moved = rebound_tensors(before, state_tensors(self, skip=_NOT_STATE))
+            if moved:
+                log.warning("env step not captured as a CUDA graph: these tensors are replaced instead of "
+                            "updated in place during a step: %s", ", ".join(moved[:8]))
+            self._step_graphs[key] = None if moved else self._record(action)
+            return out
+        if graph is None:
+            return self._finish(*self._step(action))
+        return self._finish(*graph.replay(action))
+
+    def _record(self, action: torch.Tensor) -> StepGraph | None:
+        try:
+            return StepGraph(self._step, action, self.sim.wp_device)
+        except RuntimeError as e:  # an op that cannot be captured: say which, and stay eager
+            log.warning("env step not captured as a CUDA graph (%s); running it op by op", e)
+            return None
+
+    def drop_step_graphs(self) -> None:
+        """Forget the recorded steps (after changing a Python value that terms read, e.g. a weight)."""
+        self._step_graphs.clear()
+
+    def _capturable(self) -> bool:
+        return self.device.type == "cuda" and self.cfg.capture_step and not self.curriculum_manager.active
+
+    def _finish(self, obs, reward, terminated, truncated, extras):
+        self.obs, self.extras = obs, extras
+        return obs, reward, terminated, truncated, extras
+
+    def _step(self, action: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, torch.Tensor, dict]:
+        """One env step on the device (the body that :class:`StepGraph` records)."""
+        self.action_manager.process(action)
         self.action_manager.apply()
         self.sim.step(self.cfg.decimation)
         self.sim.forward()
         self.episode_length_buf += 1
-        self.common_step_counter += 1
 
         terminated, truncated = self.termination_manager.compute()
         reward = self.reward_manager.compute(self.step_dt)
@@ -144,17 +197,18 @@ class ManagerBasedRlEnv:
         self.sim.forward()
         self.command_manager.compute(self.step_dt)
         self.event_manager.apply("interval", dt=self.step_dt)
-        self.obs = self.observation_manager.compute()
-        self.extras["time_outs"] = truncated
-        self.extras["log"]["sim/nan_resets"] = self.nan_resets
+        obs = self.observation_manager.compute()
+        extras = self.extras
+        extras["time_outs"] = truncated
+        extras["log"]["sim/nan_resets"] = self.nan_resets
         if final_obs is not None:
             keep = done.unsqueeze(-1)
-            self.extras["final_obs"] = TensorDict(
-                {k: torch.where(keep, final_obs[k], self.obs[k]) for k in self.obs.keys()},
+            extras["final_obs"] = TensorDict(
+                {k: torch.where(keep, final_obs[k], obs[k]) for k in obs.keys()},
                 batch_size=[self.num_envs],
                 device=self.device,
             )
-        return self.obs, reward, terminated, truncated, self.extras
+        return obs, reward, terminated, truncated, extras
 
     def _reset_envs(self, env_mask: torch.Tensor) -> None:
         log = self.extras.setdefault("log", {})

@@ -14,6 +14,11 @@ class CurriculumManager:
         self.cfgs = active(cfg)
         self._terms = {name: build_term(name, c, env, "curriculum") for name, c in self.cfgs.items()}
 
+    @property
+    def active(self) -> bool:
+        """Whether any term is configured (their Python state changes between steps)."""
+        return bool(self._terms)
+
     def compute(self, env_mask: torch.Tensor) -> dict[str, torch.Tensor]:
         log = {}
         for name, term in self._terms.items():

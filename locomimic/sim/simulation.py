@@ -182,8 +182,12 @@ class Simulation:
 
     # ------------------------------------------------------------------ stepping
     def _run(self, key: str, fn) -> None:
-        """Run ``fn`` (warp launches only) directly, or as a captured graph on CUDA."""
-        if self.device.type != "cuda" or not self.cfg.use_cuda_graph:
+        """Run ``fn`` (warp launches only) directly, or as a captured graph on CUDA.
+
+        Inside a capture of the whole env step (:class:`~locomimic.envs.step_graph.StepGraph`) the
+        launches are recorded into that graph instead (a graph cannot be launched while capturing).
+        """
+        if self.device.type != "cuda" or not self.cfg.use_cuda_graph or self.wp_device.stream.is_capturing:
             with wp.ScopedDevice(self.wp_device):
                 fn()
             return

@@ -206,7 +206,7 @@ class MotionCommand(CommandTerm):
             self.env.sim.forward()
         else:
             self.motion_time.copy_(torch.minimum(self.motion_time, self.motion.durations[self.clip_ids]))
-            self.ref = self.motion.state_at(self.clip_ids, self.motion_time)
+            self._look_up_reference()
 
     def _resample(self, env_mask: torch.Tensor) -> None:
         """On reset: count the failures among ``env_mask`` at their motion time, then start anew."""
@@ -219,8 +219,13 @@ class MotionCommand(CommandTerm):
         clip_ids, times = self.sampler.sample(self.num_envs)
         self.clip_ids.copy_(torch.where(env_mask, clip_ids, self.clip_ids))
         self.motion_time.copy_(torch.where(env_mask, times, self.motion_time))
-        self.ref = self.motion.state_at(self.clip_ids, self.motion_time)
+        self._look_up_reference()
         self._write_robot_state(env_mask)
+
+    def _look_up_reference(self) -> None:
+        """``ref`` at the current ``motion_time``, written in place (a recorded step reads these buffers)."""
+        for buf, value in zip(self.ref, self.motion.state_at(self.clip_ids, self.motion_time)):
+            buf.copy_(value)
 
     def _write_robot_state(self, env_mask: torch.Tensor) -> None:
         n, dev, ref = self.num_envs, self.device, self.ref

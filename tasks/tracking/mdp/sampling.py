@@ -71,7 +71,8 @@ class MotionSampler:
         self.failures = torch.zeros(self.num_bins, device=dev)
         """Moving average of failures per env step, per bin."""
         self._new_failures = torch.zeros(self.num_bins, device=dev)
-        self._probabilities: tuple[int, torch.Tensor] | None = None  # (failures._version, result)
+        self._probabilities = torch.zeros(self.num_bins, device=dev)
+        self._probabilities_version = -1  # failures._version that _probabilities was computed from
 
     def bin_of(self, clip_ids: torch.Tensor, times: torch.Tensor) -> torch.Tensor:
         """Flat bin index ``[N]`` of motion times ``times [N]`` in clips ``clip_ids [N]``."""
@@ -94,17 +95,17 @@ class MotionSampler:
             return self.uniform
         # several readers per env step (resets, restarts, the entropy metric); recompute only after the
         # failures changed (torch bumps a tensor's _version on every in-place write)
-        if self._probabilities is not None and self._probabilities[0] == self.failures._version:
-            return self._probabilities[1]
+        if self._probabilities_version == self.failures._version:
+            return self._probabilities
         smoothed = torch.zeros_like(self.failures)
         for j, weight in self.kernel:
             smoothed[: self.num_bins - j] += weight * self.failures[j:]
         total = smoothed.sum()
         adaptive = smoothed / total.clamp_min(1e-12)
         mixed = (1.0 - self.uniform_ratio) * adaptive + self.uniform_ratio * self.uniform
-        result = torch.where(total > 0, mixed, self.uniform)
-        self._probabilities = (self.failures._version, result)
-        return result
+        torch.where(total > 0, mixed, self.uniform, out=self._probabilities)  # in place: read by recorded steps
+        self._probabilities_version = self.failures._version
+        return self._probabilities
 
     def entropy(self) -> torch.Tensor:
         """Entropy of :meth:`probabilities`, normalized to [0, 1] (1 = uniform over bins); device scalar."""
