@@ -192,6 +192,27 @@ def test_planner_beats_random_actions_on_a_quadratic_model():
     torch.testing.assert_close(planner.mean, -z.unsqueeze(1).expand(64, 3, 2), atol=0.1, rtol=0)  # kept per env
 
 
+@pytest.mark.gpu
+def test_bf16_planning_ranks_sequences_like_float32(gpu_device):
+    """The bf16 rollouts of ``planning_dtype`` pick nearly the same elites as float32 rollouts."""
+    torch.manual_seed(0)
+    cfg = small_cfg(latent_dim=128, mlp_dim=256, num_samples=256, num_elites=32)
+    model = WorldModel(cfg, obs_dim=6, action_dim=4).to(gpu_device).eval()
+    with torch.no_grad():
+        for prm in model.parameters():  # zero-initialised heads would make every sequence equal
+            prm.add_(0.1 * torch.randn_like(prm))
+    planner = MppiPlanner(cfg, num_envs=8, action_dim=4, device=gpu_device)
+    z = model.encode(torch.randn(8, 6, device=gpu_device)).unsqueeze(1).expand(8, 256, -1)
+    actions = torch.rand(8, 256, cfg.horizon, 4, device=gpu_device) * 2 - 1
+    fp32 = planner.estimate_value(model, z, actions)
+    with planner._precision(z.device):
+        bf16 = planner.estimate_value(model, z, actions).float()
+    assert planner._precision(z.device).fast_dtype == torch.bfloat16 and bf16.dtype == torch.float32
+    top32, top16 = fp32.topk(32, dim=1).indices, bf16.topk(32, dim=1).indices
+    overlap = torch.stack([torch.isin(top16[i], top32[i]).float().mean() for i in range(8)]).mean()
+    assert overlap > 0.7, f"bf16 elites overlap the float32 elites by {overlap:.2f}"
+
+
 def test_planner_warm_start_shifts_the_previous_plan_and_resets_per_env():
     torch.manual_seed(0)
     cfg = small_cfg(num_samples=16, num_pi_trajs=0, num_elites=4, mppi_iterations=1, max_std=0.1, min_std=0.05)

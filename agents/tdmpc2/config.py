@@ -8,7 +8,7 @@ MPPI planning, as in the report.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 from locomimic.utils.config import DictConfigMixin
 
@@ -87,6 +87,10 @@ class TdMpc2Cfg(DictConfigMixin):
     # --- MPPI planning (Table 11) ---
     plan: bool = True
     """Act with MPPI planning; False acts with the policy prior alone (cheaper)."""
+    planning_dtype: Literal["float32", "bfloat16"] = "bfloat16"
+    """Precision of the world-model rollouts inside MPPI on CUDA (autocast; the sampling statistics
+    stay float32). Planning evaluates ``num_envs x num_samples x horizon`` model steps per decision,
+    which bf16 matrix units run several times faster; training is float32 either way."""
     mppi_iterations: int = 6
     """Refinement iterations of the sampling distribution per decision."""
     num_samples: int = 512
@@ -133,6 +137,7 @@ class TdMpc2Cfg(DictConfigMixin):
             "buffer_size >= 1": self.buffer_size >= 1,
             "seed_iterations >= 0": self.seed_iterations >= 0,
             "mppi_iterations >= 1": self.mppi_iterations >= 1,
+            "planning_dtype 'float32' or 'bfloat16'": self.planning_dtype in ("float32", "bfloat16"),
             "0 <= num_pi_trajs < num_samples": 0 <= self.num_pi_trajs < self.num_samples,
             "1 <= num_elites <= num_samples": 1 <= self.num_elites <= self.num_samples,
             "temperature > 0": self.temperature > 0,

@@ -58,6 +58,11 @@ class MppiPlanner:
         else:
             self.has_mean &= ~env_mask.to(self.device)
 
+    def _precision(self, device: torch.device):
+        """bf16 autocast for the model rollouts on CUDA when ``planning_dtype`` asks for it."""
+        enabled = self.cfg.planning_dtype == "bfloat16" and device.type == "cuda"
+        return torch.autocast("cuda", dtype=torch.bfloat16, enabled=enabled)
+
     @torch.no_grad()
     def estimate_value(self, model: PlanningModel, z: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """Model return ``[N, S]`` of sequences ``actions`` ``[N, S, H, A]`` from latents ``z`` ``[N, S, L]``.
@@ -102,7 +107,8 @@ class MppiPlanner:
         for _ in range(cfg.mppi_iterations):
             noise = torch.randn(n, s - p, h, a_dim, device=z.device)
             actions[:, p:] = (mean.unsqueeze(1) + std.unsqueeze(1) * noise).clamp(-1, 1)
-            value = self.estimate_value(model, z, actions).nan_to_num(0.0)  # [N, S]
+            with self._precision(z.device):
+                value = self.estimate_value(model, z, actions).float().nan_to_num(0.0)  # [N, S]
             elite_value, elite_idx = value.topk(k, dim=1)  # [N, K]
             elite_actions = actions.gather(1, elite_idx.view(n, k, 1, 1).expand(n, k, h, a_dim))  # [N, K, H, A]
             score = torch.exp(cfg.temperature * (elite_value - elite_value.max(1, keepdim=True).values))
