@@ -52,16 +52,19 @@ bench)  # BENCH_ITEMS picks and orders the items (default: all)
       step "ours vs mjlab, G1 tracking, dance clip, 4096 envs"
       timeout 300 python3 benchmarks/side_by_side.py --mjlab-python python3 --device cuda --num-envs 4096 \
           --mjlab-pythonpath "$PWD/benchmarks/mjlab_shim:/root/mjlab/site:/root/gpu/site" --clip "$CLIP" \
-          --steps 50 --repeats 3 --rounds ${ROUNDS:-2} --json "$RES/side_by_side_4096.json" 2>&1 | quiet ;;
+          --steps 50 --repeats 3 --rounds ${ROUNDS:-2} --ours-set capture_step=${CAPTURE:-true} \
+          --json "$RES/side_by_side_4096.json" 2>&1 | quiet ;;
     g1env)
       step "G1 tracking env, 4096 envs: recorded step, op-by-op step, physics alone"
-      bench 90 env --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --repeats 3 --json "$RES/env_g1_4096.json"
+      bench 90 env --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --repeats 3 --set capture_step=true \
+          --json "$RES/env_g1_4096_graph.json"
       bench 90 env --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --repeats 3 --set capture_step=false \
           --json "$RES/env_g1_4096_eager.json"
       bench 60 sim --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --json "$RES/sim_g1_4096.json" ;;
     ppo)
       step "G1 tracking: PPO iteration, 4096 envs"
-      bench 90 ppo --task Tracking-Flat-G1 --num-envs 4096 --repeats 3 --json "$RES/ppo_g1_4096.json" ;;
+      bench 90 ppo --task Tracking-Flat-G1 --num-envs 4096 --repeats 3 --set capture_step=${CAPTURE:-true} \
+          --json "$RES/ppo_g1_4096.json" ;;
     tests)
       step "GPU-marked tests"
       timeout 100 python3 -m pytest -q -m gpu tests/ -p no:cacheprovider 2>&1 | tail -15 ;;

@@ -29,12 +29,12 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 
-def _ours(npz: Path, num_envs: int, device: str, steps: int, repeats: int) -> dict:
+def _ours(npz: Path, num_envs: int, device: str, steps: int, repeats: int, sets: list[str]) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "ours.json"
         cmd = [sys.executable, "-m", "locomimic.cli.bench", "env", "--task", "Tracking-Flat-G1",
                "--num-envs", str(num_envs), "--device", device, "--steps", str(steps), "--repeats", str(repeats),
-               "--set", f"motion_file={npz}", "--json", str(out)]
+               "--set", f"motion_file={npz}", "--json", str(out)] + [a for kv in sets for a in ("--set", kv)]
         subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
         return json.loads(out.read_text())
 
@@ -70,6 +70,8 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--rounds", type=int, default=2, help="alternating rounds per framework")
     p.add_argument("--json", type=Path, default=None)
+    p.add_argument("--ours-set", action="append", default=[], metavar="KEY=VALUE",
+                   help="env config override for our env, e.g. capture_step=true (repeatable)")
     args = p.parse_args()
 
     from locomimic.motions import convert_csv
@@ -90,7 +92,7 @@ def main() -> None:
     for n in args.num_envs:
         ours, theirs = [], []
         for _ in range(args.rounds):
-            ours.append(_ours(ours_npz, n, args.device, args.steps, args.repeats))
+            ours.append(_ours(ours_npz, n, args.device, args.steps, args.repeats, args.ours_set))
             theirs.append(_mjlab(args.mjlab_python, mjlab_npz, n, args.device, args.steps, args.repeats,
                                  args.mjlab_pythonpath))
         o = statistics.median(r["env_steps_per_s"]["median"] for r in ours)

@@ -86,7 +86,7 @@ def test_replayed_step_equals_eager_step(task, gpu_device):
 
 @pytest.mark.gpu
 def test_replayed_steps_reset_and_log(gpu_device):
-    env = locomimic.make("Tracking-Flat-G1", num_envs=256, device=gpu_device)
+    env = locomimic.make("Tracking-Flat-G1", num_envs=256, device=gpu_device, capture_step=True)
     env.reset()
     seen_done, logs = 0, []
     for i, a in enumerate(_actions(env, 120)):

@@ -62,9 +62,10 @@ class ManagerBasedRlEnvCfg:
     """Physics steps per env step."""
     episode_length_s: float = 10.0
     seed: int = 0
-    capture_step: bool = True
+    capture_step: bool = False
     """On CUDA, record the whole step (physics, managers, resets) as one CUDA graph and replay it
-    (see :mod:`locomimic.envs.step_graph`); ignored on CPU and for envs with curriculum terms."""
+    (see :mod:`locomimic.envs.step_graph`); ignored on CPU and for envs with curriculum terms.
+    Off by default until the replay is checked against the eager step on a GPU."""
 
 
 class ManagerBasedRlEnv:
