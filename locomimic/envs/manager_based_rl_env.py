@@ -6,9 +6,9 @@ One :meth:`ManagerBasedRlEnv.step` (all on the device, no host sync):
     -> kinematics -> terminations, rewards (x step dt) -> auto-reset of finished worlds
     -> commands advance -> interval events -> observations
 
-On CUDA the whole step is recorded once as a CUDA graph and replayed (:mod:`.step_graph`);
-elsewhere (and with ``capture_step=False``) it runs op by op, with the physics substeps alone
-as a captured graph on CUDA.
+With ``capture_step=True`` on CUDA the whole step is recorded once as a CUDA graph and replayed
+(:mod:`.step_graph`); otherwise it runs op by op, with the physics substeps alone as a captured
+graph on CUDA.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import torch
 from tensordict import TensorDict
 
+from locomimic.envs.step_graph import StepGraph, rebound_tensors, state_tensors
 from locomimic.managers import (
     ActionManager,
     CommandManager,
@@ -38,11 +39,10 @@ from locomimic.managers.manager_term_config import (
     RewardTermCfg,
     TerminationTermCfg,
 )
-from locomimic.envs.step_graph import StepGraph, rebound_tensors, state_tensors
 from locomimic.scene import Scene, SceneCfg
 from locomimic.sim import Simulation, SimulationCfg
 
-log = logging.getLogger(__name__)
+logger = logging.getLogger(__name__)
 
 _NOT_STATE = ("obs", "extras", "_step_graphs")  # step outputs and the recordings themselves
 
@@ -148,7 +148,7 @@ class ManagerBasedRlEnv:
             out = self._finish(*self._step(action))
             moved = rebound_tensors(before, state_tensors(self, skip=_NOT_STATE))
             if moved:
-                log.warning("env step not captured as a CUDA graph: these tensors are replaced instead of "
+                logger.warning("env step not captured as a CUDA graph: these tensors are replaced instead of "
                             "updated in place during a step: %s", ", ".join(moved[:8]))
             self._step_graphs[key] = None if moved else self._record(action)
             return out
@@ -160,7 +160,7 @@ class ManagerBasedRlEnv:
         try:
             return StepGraph(self._step, action, self.sim.wp_device)
         except RuntimeError as e:  # an op that cannot be captured: say which, and stay eager
-            log.warning("env step not captured as a CUDA graph (%s); running it op by op", e)
+            logger.warning("env step not captured as a CUDA graph (%s); running it op by op", e)
             return None
 
     def drop_step_graphs(self) -> None:
