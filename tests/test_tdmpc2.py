@@ -196,7 +196,7 @@ def test_planner_beats_random_actions_on_a_quadratic_model():
 def test_bf16_planning_ranks_sequences_like_float32(gpu_device):
     """The bf16 rollouts of ``planning_dtype`` pick nearly the same elites as float32 rollouts."""
     torch.manual_seed(0)
-    cfg = small_cfg(latent_dim=128, mlp_dim=256, num_samples=256, num_elites=32)
+    cfg = small_cfg(latent_dim=128, mlp_dim=256, num_samples=256, num_elites=32, planning_dtype="bfloat16")
     model = WorldModel(cfg, obs_dim=6, action_dim=4).to(gpu_device).eval()
     with torch.no_grad():
         for prm in model.parameters():  # zero-initialised heads would make every sequence equal

@@ -87,10 +87,11 @@ class TdMpc2Cfg(DictConfigMixin):
     # --- MPPI planning (Table 11) ---
     plan: bool = True
     """Act with MPPI planning; False acts with the policy prior alone (cheaper)."""
-    planning_dtype: Literal["float32", "bfloat16"] = "bfloat16"
-    """Precision of the world-model rollouts inside MPPI on CUDA (autocast; the sampling statistics
-    stay float32). Planning evaluates ``num_envs x num_samples x horizon`` model steps per decision,
-    which bf16 matrix units run several times faster; training is float32 either way."""
+    planning_dtype: Literal["float32", "bfloat16"] = "float32"
+    """Precision of the world-model rollouts inside MPPI on CUDA (``bfloat16``: autocast, the
+    sampling statistics stay float32). Planning evaluates ``num_envs x num_samples x horizon``
+    model steps per decision, which bf16 matrix units run several times faster; training is
+    float32 either way. float32 by default until bf16 planning has been timed and trained on a GPU."""
     mppi_iterations: int = 6
     """Refinement iterations of the sampling distribution per decision."""
     num_samples: int = 512
