@@ -10,7 +10,8 @@
 #   bash benchmarks/gpu_session.sh offpolicy   # SAC and MeanSAC (same budget), TD-MPC2, walker pipeline
 #
 # Each phase writes <phase>.log and <phase>.tar (JSON, metrics, eval results) into $OUT (default gpu_out).
-# CLIP is the LAFAN1 dance clip (CSV) for the side-by-side run; TRAIN_MIN the tracking run's minutes.
+# CLIP is the LAFAN1 dance clip (CSV) for the side-by-side run; TRAIN_MIN the tracking run's minutes;
+# CAPTURE=false runs our env op by op (the recorded step is on here: run the bench phase's tests first).
 set -u
 PHASE=${1:?phase: install | bench | tracking | offpolicy}
 OUT=${OUT:-gpu_out}; mkdir -p "$OUT"; OUT=$(cd "$OUT" && pwd)
@@ -70,12 +71,14 @@ bench)  # BENCH_ITEMS picks and orders the items (default: all)
       timeout 100 python3 -m pytest -q -m gpu tests/ -p no:cacheprovider 2>&1 | tail -15 ;;
     walker)
       step "passive walker env"
-      for n in ${WALKER_ENVS:-65536 262144}; do
-        bench 75 env --task PassiveWalker --num-envs $n --steps 50 --repeats 3 --json "$RES/env_walker_$n.json"
+      for n in ${WALKER_ENVS:-262144 65536}; do  # the first run also compiles the walker's kernels
+        bench 120 env --task PassiveWalker --num-envs $n --steps 50 --repeats 3 --json "$RES/env_walker_$n.json"
       done ;;
     tdmpc2)
       step "TD-MPC2 planning latency and updates, 512 envs"
-      bench 100 tdmpc2 --task Tracking-Flat-G1 --num-envs 512 --steps 4 --repeats 3 --json "$RES/tdmpc2_g1_512.json" ;;
+      bench 100 tdmpc2 --task Tracking-Flat-G1 --num-envs 512 --steps 4 --repeats 3 --json "$RES/tdmpc2_g1_512.json"
+      bench 100 tdmpc2 --task Tracking-Flat-G1 --num-envs 512 --steps 4 --repeats 3 --agent-set planning_dtype=bfloat16 \
+          --json "$RES/tdmpc2_g1_512_bf16.json" ;;
     g1)
       step "G1 tracking: physics, env, PPO iteration, SAC / MeanSAC updates"
       bench 60 sim --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --json "$RES/sim_g1_4096.json"
@@ -94,7 +97,7 @@ bench)  # BENCH_ITEMS picks and orders the items (default: all)
 tracking)
   step "PPO, Tracking-Flat-G1, 4096 envs, walk clip, ${TRAIN_MIN:-7.5} min"
   timeout 560 python3 -m locomimic.cli.train task=Tracking-Flat-G1 env.num_envs=4096 iterations=100000 \
-      time_limit_min=${TRAIN_MIN:-7.5} runs_root=$RUNS logger=tensorboard 2>&1 | quiet
+      time_limit_min=${TRAIN_MIN:-7.5} runs_root=$RUNS logger=tensorboard +env.capture_step=${CAPTURE:-true} 2>&1 | quiet
   run=$(ls -d $RUNS/Tracking-Flat-G1/ppo/* | tail -1)
   step "locomimic-eval $run"
   timeout 60 python3 -m locomimic.cli.eval run_dir="$run" num_envs=1024 output="$RES/eval_tracking_ppo.json" 2>&1 | quiet
@@ -109,17 +112,17 @@ offpolicy)
   M=${TRAIN_MIN:-5.5}
   for a in sac meansac; do
     timeout 480 python3 -m locomimic.cli.train task=Tracking-Flat-G1 agent=$a env.num_envs=4096 iterations=${SAC_ITS:-4000} \
-        time_limit_min=$M runs_root=$RUNS logger=none > "$RES/train_$a.log" 2>&1 &
+        time_limit_min=$M runs_root=$RUNS logger=none +env.capture_step=${CAPTURE:-true} > "$RES/train_$a.log" 2>&1 &
   done
   timeout 480 python3 -m locomimic.cli.train task=Tracking-Flat-G1 agent=tdmpc2 env.num_envs=512 iterations=100000 \
-      time_limit_min=$M runs_root=$RUNS logger=none > "$RES/train_tdmpc2.log" 2>&1 &
+      time_limit_min=$M runs_root=$RUNS logger=none +env.capture_step=${CAPTURE:-true} > "$RES/train_tdmpc2.log" 2>&1 &
   timeout 480 python3 -m locomimic.cli.train task=Tracking-Flat-G1 env.num_envs=4096 iterations=100000 \
-      time_limit_min=$M runs_root=$RUNS/walk logger=tensorboard > "$RES/train_ppo_walk.log" 2>&1 &
+      time_limit_min=$M runs_root=$RUNS/walk logger=tensorboard +env.capture_step=${CAPTURE:-true} > "$RES/train_ppo_walk.log" 2>&1 &
   timeout 480 python3 -m locomimic.cli.train task=Tracking-Flat-G1 env.num_envs=4096 iterations=100000 \
       +env.motion_file="$PWD/${DANCE:-.gpu/dance/dance.npz}" time_limit_min=$M runs_root=$RUNS/dance \
-      logger=tensorboard > "$RES/train_ppo_dance.log" 2>&1 &
+      logger=tensorboard +env.capture_step=${CAPTURE:-true} > "$RES/train_ppo_dance.log" 2>&1 &
   timeout 480 python3 -m locomimic.cli.train task=PassiveWalker agent=tdmpc2 env.num_envs=512 iterations=100000 \
-      time_limit_min=$M runs_root=$RUNS logger=none > "$RES/train_tdmpc2_walker.log" 2>&1 &
+      time_limit_min=$M runs_root=$RUNS logger=none +env.capture_step=${CAPTURE:-true} > "$RES/train_tdmpc2_walker.log" 2>&1 &
   timeout 480 python3 -m locomimic.cli.pipeline passive_walker --set device=cuda --set video=false \
       --set runs_root=$RUNS > "$RES/walker_pipeline.log" 2>&1 &
   wait

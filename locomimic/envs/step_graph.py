@@ -85,7 +85,8 @@ class StepGraph:
     """One recorded env step for a fixed set of Python-side switches, replayed with new actions."""
 
     def __init__(self, body: Callable[[torch.Tensor], StepOutput], action: torch.Tensor, wp_device):
-        self._action = action.clone()
+        with torch.inference_mode(False):  # written by every replay, inside inference mode (rsl-rl) or not
+            self._action = action.clone()
         stream = torch.cuda.current_stream(action.device)  # warp's stream (set by Simulation)
         self._graph = torch.cuda.CUDAGraph()
         with torch.cuda.graph(self._graph, stream=stream, capture_error_mode="thread_local"):
