@@ -93,17 +93,29 @@ def test_entity_frames_and_velocities():
     torch.testing.assert_close(data.body_lin_vel_w[0, 1], expected, atol=1e-4, rtol=0)
 
 
-@pytest.mark.gpu
-def test_cuda_graph_step_matches_uncaptured(gpu_device):
+def _graph_matches_uncaptured(device: str) -> None:
     m = mujoco.MjModel.from_xml_string(BOX_XML)
-    a = Simulation(m, 8, gpu_device, SimulationCfg(timestep=0.002, use_cuda_graph=True))
-    b = Simulation(m, 8, gpu_device, SimulationCfg(timestep=0.002, use_cuda_graph=False))
+    a = Simulation(m, 8, device, SimulationCfg(timestep=0.002, use_graph=True))
+    b = Simulation(m, 8, device, SimulationCfg(timestep=0.002, use_graph=False))
     for _ in range(50):
         a.step(2)
         b.step(2)
-    torch.cuda.synchronize()
+    a.forward()
+    b.forward()
+    if device != "cpu":
+        torch.cuda.synchronize()
     torch.testing.assert_close(a.data.qpos, b.data.qpos, atol=1e-5, rtol=0)
-    assert "step2" in a._graphs
+    torch.testing.assert_close(a.data.xpos, b.data.xpos, atol=1e-5, rtol=0)
+    assert "step2" in a._graphs and "forward" in a._graphs and not b._graphs
+
+
+def test_cpu_graph_step_matches_uncaptured(single_thread):
+    _graph_matches_uncaptured("cpu")
+
+
+@pytest.mark.gpu
+def test_cuda_graph_step_matches_uncaptured(gpu_device):
+    _graph_matches_uncaptured(gpu_device)
 
 
 @pytest.mark.gpu

@@ -1,4 +1,8 @@
-"""One ``mjw.Model`` / ``mjw.Data`` for ``num_envs`` worlds, stepped by a captured CUDA graph on GPU.
+"""One ``mjw.Model`` / ``mjw.Data`` for ``num_envs`` worlds, stepped by a captured graph.
+
+The physics substeps are captured once and replayed: as a CUDA graph on GPU, and as warp's CPU
+graph on CPU (its C++ replay loop removes the Python cost of each of the solver's kernel launches,
+which dominates small CPU runs).
 
 The torch tensors handed out (:attr:`Simulation.data` views, :meth:`model_field`) alias warp
 memory; they are created once and never rebound, because a captured graph holds raw pointers.
@@ -43,8 +47,9 @@ class SimulationCfg:
     """Constraint rows per world; None sizes from the model."""
     contacts_per_world: int | None = None
     """Shortcut: set both buffers from a contact budget per world."""
-    use_cuda_graph: bool = True
-    """Capture the physics substeps as a CUDA graph on GPU (ignored on CPU)."""
+    use_graph: bool = True
+    """Capture the physics substeps once and replay them: a CUDA graph on GPU, warp's CPU graph
+    (a C++ replay loop, no Python per kernel) on CPU."""
     warn_solver_limits: bool = False
     """mujoco_warp's per-step print when the solver or line search hits ``iterations`` /
     ``ls_iterations``: expected with capped iterations (off by default); buffer overflow warnings
@@ -182,12 +187,13 @@ class Simulation:
 
     # ------------------------------------------------------------------ stepping
     def _run(self, key: str, fn) -> None:
-        """Run ``fn`` (warp launches only) directly, or as a captured graph on CUDA.
+        """Run ``fn`` (warp launches only) as a captured graph, or directly.
 
         Inside a capture of the whole env step (:class:`~locomimic.envs.step_graph.StepGraph`) the
         launches are recorded into that graph instead (a graph cannot be launched while capturing).
         """
-        if self.device.type != "cuda" or not self.cfg.use_cuda_graph or self.wp_device.stream.is_capturing:
+        outer_capture = self.device.type == "cuda" and self.wp_device.stream.is_capturing
+        if not self.cfg.use_graph or outer_capture:
             with wp.ScopedDevice(self.wp_device):
                 fn()
             return
