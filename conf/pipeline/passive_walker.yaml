@@ -1,5 +1,5 @@
 # locomimic-pipeline passive_walker: demos -> behaviour cloning (4 losses) -> BC-seeded PPO [-> scratch PPO].
-# CPU defaults (2 cores, about 10 minutes); `--quick` merges passive_walker_quick.yaml on top; `--set a.b=c` wins.
+# CPU defaults (2 cores, about 3.5 minutes); `--quick` merges passive_walker_quick.yaml on top; `--set a.b=c` wins.
 seed: 0
 device: cpu
 torch_threads: 1        # torch's intra-op pool stalls when other processes share the cores (40x slower updates)
