@@ -35,7 +35,7 @@ StepOutput = tuple[TensorDict, torch.Tensor, torch.Tensor, torch.Tensor, dict]
 
 # Objects whose tensors are not env state, or that are too large to walk (simulator handles).
 _OPAQUE_MODULES = ("mujoco", "warp", "mujoco_warp", "torch", "tensordict", "numpy", "onnx")
-_NOT_STATE = (type, types.FunctionType, types.MethodType, types.ModuleType, functools.partial)
+_NOT_WALKED = (type, types.FunctionType, types.MethodType, types.ModuleType, functools.partial)
 
 
 def state_tensors(root, skip: tuple[str, ...] = ()) -> dict[str, int]:
@@ -64,7 +64,7 @@ def state_tensors(root, skip: tuple[str, ...] = ()) -> dict[str, int]:
         elif dataclasses.is_dataclass(obj) and not isinstance(obj, type):
             for f in dataclasses.fields(obj):
                 walk(getattr(obj, f.name, None), f"{path}.{f.name}", depth + 1)
-        elif hasattr(obj, "__dict__") and not isinstance(obj, _NOT_STATE):
+        elif hasattr(obj, "__dict__") and not isinstance(obj, _NOT_WALKED):
             if type(obj).__module__.split(".")[0] in _OPAQUE_MODULES:
                 return
             for k, v in vars(obj).items():
