@@ -6,7 +6,7 @@ import pytest
 import torch
 
 import locomimic
-from locomimic.envs.step_graph import StepGraph, rebound_tensors, state_tensors
+from locomimic.envs.step_graph import StepGraph, pack_log, rebound_tensors, state_tensors, unpack_log
 from locomimic.managers.manager_term_config import RewardTermCfg
 
 TASKS = ["Cartpole", "PassiveWalker", "Tracking-Flat-G1"]
@@ -53,6 +53,16 @@ def test_a_rebinding_term_is_named(single_thread):
     before = state_tensors(env, skip=NOT_STATE)
     env.step(torch.zeros(2, 1))
     assert rebound_tensors(before, state_tensors(env, skip=NOT_STATE)) == ["env.reward_manager._terms['counter'].count"]
+
+
+def test_log_scalars_travel_as_one_buffer():
+    log = {"a": torch.tensor(1.5), "b": torch.tensor([2.0, 3.0]), "c": torch.tensor(4, dtype=torch.long)}
+    layout, buffer = pack_log(log, "cpu")
+    assert buffer.shape == (4,) and buffer.dtype == torch.float32
+    out = unpack_log(layout, buffer.clone())
+    assert list(out) == ["a", "b", "c"] and out["a"].shape == () and out["b"].shape == (2,)
+    assert float(out["a"]) == 1.5 and out["b"].tolist() == [2.0, 3.0] and float(out["c"]) == 4.0
+    assert unpack_log(*pack_log({}, "cpu")) == {}
 
 
 def test_cpu_env_never_records(single_thread):

@@ -81,6 +81,23 @@ def rebound_tensors(before: dict[str, int], after: dict[str, int]) -> list[str]:
     return sorted(p for p, ptr in before.items() if p in after and after[p] != ptr)
 
 
+def pack_log(log: dict[str, torch.Tensor], device) -> tuple[list[tuple[str, torch.Size]], torch.Tensor]:
+    """``(layout, buffer)``: the log's tensors flattened into one float buffer, and how to split it."""
+    layout = [(key, torch.as_tensor(value).shape) for key, value in log.items()]
+    parts = [torch.as_tensor(value, device=device).reshape(-1).float() for value in log.values()]
+    return layout, torch.cat(parts) if parts else torch.zeros(0, device=device)
+
+
+def unpack_log(layout: list[tuple[str, torch.Size]], buffer: torch.Tensor) -> dict[str, torch.Tensor]:
+    """The log of :func:`pack_log` back from ``buffer``: views into it, one per key, in the original shapes."""
+    log, start = {}, 0
+    for key, shape in layout:
+        size = shape.numel()
+        log[key] = buffer[start:start + size].view(shape)
+        start += size
+    return log
+
+
 class StepGraph:
     """One recorded env step for a fixed set of Python-side switches, replayed with new actions."""
 
@@ -93,11 +110,7 @@ class StepGraph:
             wp.capture_begin(device=wp_device, stream=wp_device.stream, external=True)
             try:
                 obs, reward, terminated, truncated, extras = body(self._action)
-                log = extras.get("log", {})
-                self._log_keys = list(log)
-                self._log_shapes = [tuple(torch.as_tensor(v).shape) for v in log.values()]
-                packed = [torch.as_tensor(v, device=action.device).reshape(-1).float() for v in log.values()]
-                self._log = torch.cat(packed) if packed else torch.zeros(0, device=action.device)
+                self._log_layout, self._log = pack_log(extras.get("log", {}), action.device)
             finally:
                 # warp's record of the capture: it keeps the temporaries the graph uses alive
                 self._wp_graph = wp.capture_end(device=wp_device, stream=wp_device.stream)
@@ -108,12 +121,7 @@ class StepGraph:
         self._action.copy_(action)
         self._graph.replay()
         obs, reward, terminated, truncated, extras = self._outputs
-        values = self._log.clone()
-        log, start = {}, 0
-        for key, shape in zip(self._log_keys, self._log_shapes):
-            size = int(torch.Size(shape).numel())
-            log[key] = values[start:start + size].view(shape)
-            start += size
+        log = unpack_log(self._log_layout, self._log.clone())
         truncated = truncated.clone()
         out_extras = {"log": log, "time_outs": truncated}
         if "final_obs" in extras:
