@@ -72,6 +72,8 @@ def test_time_limit_stops_training_early_with_checkpoint_and_export(tmp_path):
         run_train(tmp_path / "bad", "iterations=1", "time_limit_min=0")
     with pytest.raises(ConfigError, match="time_limit_min"):
         run_train(tmp_path / "bad", "iterations=1", "time_limit_min=soon")
+    with pytest.raises(ConfigError, match="time_limit_min"):
+        run_train(tmp_path / "bad", "iterations=1", "time_limit_min=true")
     assert not (tmp_path / "bad").exists()  # refused before any run folder or env exists
 
 

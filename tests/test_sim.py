@@ -97,7 +97,7 @@ def _graph_matches_uncaptured(device: str) -> None:
     m = mujoco.MjModel.from_xml_string(BOX_XML)
     a = Simulation(m, 8, device, SimulationCfg(timestep=0.002, use_graph=True))
     b = Simulation(m, 8, device, SimulationCfg(timestep=0.002, use_graph=False))
-    for _ in range(50):
+    for _ in range(200):  # 0.8 s: the box falls and lands, so contacts and the solver are in the graph
         a.step(2)
         b.step(2)
     a.forward()
@@ -106,6 +106,7 @@ def _graph_matches_uncaptured(device: str) -> None:
         torch.cuda.synchronize()
     torch.testing.assert_close(a.data.qpos, b.data.qpos, atol=1e-5, rtol=0)
     torch.testing.assert_close(a.data.xpos, b.data.xpos, atol=1e-5, rtol=0)
+    assert (a.data.qpos[:, 2] < 0.2).all()  # landed (it started at 0.5)
     assert "step2" in a._graphs and "forward" in a._graphs and not b._graphs
 
 

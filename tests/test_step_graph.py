@@ -6,11 +6,10 @@ import pytest
 import torch
 
 import locomimic
-from locomimic.envs.step_graph import StepGraph, pack_log, rebound_tensors, state_tensors, unpack_log
+from locomimic.envs.step_graph import StepGraph, pack_log, rebound_tensors, unpack_log
 from locomimic.managers.manager_term_config import RewardTermCfg
 
 TASKS = ["Cartpole", "PassiveWalker", "Tracking-Flat-G1"]
-NOT_STATE = ("obs", "extras", "_step_graphs")
 
 
 def _actions(env, steps: int, seed: int = 0) -> list[torch.Tensor]:
@@ -26,11 +25,11 @@ def test_shipped_tasks_keep_their_state_tensors_in_place(task, single_thread):
     env.reset()
     actions = _actions(env, 6)
     env.step(actions[0])  # lazily made buffers exist after one step
-    before = state_tensors(env, skip=NOT_STATE)
+    before = env.state_pointers()
     env.episode_length_buf.fill_(env.max_episode_length - 1)  # every world times out: the reset path runs
     for a in actions[1:]:
         env.step(a)
-    after = state_tensors(env, skip=NOT_STATE)
+    after = env.state_pointers()
     assert len(before) > 20, "the walk found too few state tensors to mean anything"
     assert rebound_tensors(before, after) == []
 
@@ -50,9 +49,9 @@ def test_a_rebinding_term_is_named(single_thread):
     env = locomimic.make("Cartpole", cfg=cfg)
     env.reset()
     env.step(torch.zeros(2, 1))
-    before = state_tensors(env, skip=NOT_STATE)
+    before = env.state_pointers()
     env.step(torch.zeros(2, 1))
-    assert rebound_tensors(before, state_tensors(env, skip=NOT_STATE)) == ["env.reward_manager._terms['counter'].count"]
+    assert rebound_tensors(before, env.state_pointers()) == ["env.reward_manager._terms['counter'].count"]
 
 
 def test_log_scalars_travel_as_one_buffer():
@@ -92,6 +91,7 @@ def test_replayed_step_equals_eager_step(task, gpu_device):
     for (o1, r1, d1), (o2, r2, d2) in zip(runs[True][0], runs[False][0]):
         torch.testing.assert_close(o1, o2, atol=1e-4, rtol=1e-4)
         torch.testing.assert_close(r1, r2, atol=1e-4, rtol=1e-4)
+        assert torch.equal(d1, d2)
 
 
 @pytest.mark.gpu

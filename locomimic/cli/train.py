@@ -28,8 +28,9 @@ def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = 
     from locomimic.rl import distributed
 
     resolved, env_cfg = resolve_run_config(cfg, cli_overrides, agent_choice)
-    if cfg.time_limit_min is not None and not (isinstance(cfg.time_limit_min, (int, float)) and cfg.time_limit_min > 0):
-        raise ConfigError(f"time_limit_min={cfg.time_limit_min!r}: expected a positive number of minutes or null")
+    limit = cfg.time_limit_min
+    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or limit <= 0):
+        raise ConfigError(f"time_limit_min={limit!r}: expected a positive number of minutes or null")
     try:
         device = distributed.rank_device(resolve_device(cfg.device))
     except ValueError as e:

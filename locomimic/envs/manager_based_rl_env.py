@@ -8,7 +8,7 @@ One :meth:`ManagerBasedRlEnv.step` (all on the device, no host sync):
 
 With ``capture_step=True`` on CUDA the whole step is recorded once as a CUDA graph and replayed
 (:mod:`.step_graph`); otherwise it runs op by op, with the physics substeps alone as a captured
-graph on CUDA.
+graph (a CUDA graph, or warp's CPU graph on the CPU).
 """
 
 from __future__ import annotations
@@ -144,9 +144,9 @@ class ManagerBasedRlEnv:
         key = (self.noise_enabled, self.record_final_obs)
         graph = self._step_graphs.get(key, False)
         if graph is False:  # first step with these switches: eager, and the in-place audit
-            before = state_tensors(self, skip=_NOT_STATE)
+            before = self.state_pointers()
             out = self._finish(*self._step(action))
-            moved = rebound_tensors(before, state_tensors(self, skip=_NOT_STATE))
+            moved = rebound_tensors(before, self.state_pointers())
             if moved:
                 logger.warning("env step not captured as a CUDA graph: these tensors are replaced instead of "
                             "updated in place during a step: %s", ", ".join(moved[:8]))
@@ -162,6 +162,11 @@ class ManagerBasedRlEnv:
         except RuntimeError as e:  # an op that cannot be captured: say which, and stay eager
             logger.warning("env step not captured as a CUDA graph (%s); running it op by op", e)
             return None
+
+    def state_pointers(self) -> dict[str, int]:
+        """Data pointer of every state tensor of the env, its managers and terms, by attribute path
+        (what a recorded step needs to stay put; see :mod:`.step_graph`)."""
+        return state_tensors(self, skip=_NOT_STATE)
 
     def drop_step_graphs(self) -> None:
         """Forget the recorded steps (after changing a Python value that terms read, e.g. a weight)."""

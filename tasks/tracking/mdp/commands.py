@@ -187,7 +187,8 @@ class MotionCommand(CommandTerm):
 
     @property
     def sampling_probabilities(self) -> torch.Tensor:
-        """``[num_bins]`` distribution of episode start bins (see :class:`MotionSampler`)."""
+        """``[num_bins]`` distribution of episode start bins (see :class:`MotionSampler`); the sampler's
+        buffer, updated in place: ``clone()`` it to keep a snapshot."""
         return self.sampler.probabilities()
 
     # ------------------------------------------------------------------ the clock

@@ -90,7 +90,8 @@ class MotionSampler:
         self._new_failures.zero_()
 
     def probabilities(self) -> torch.Tensor:
-        """``[B]`` start-bin distribution of the current mode (sums to 1)."""
+        """``[B]`` start-bin distribution of the current mode (sums to 1); in adaptive mode a buffer that
+        later calls overwrite in place (``clone()`` to keep it)."""
         if self.mode != "adaptive":
             return self.uniform
         # several readers per env step (resets, restarts, the entropy metric); recompute only after the
