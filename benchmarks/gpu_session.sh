@@ -16,7 +16,7 @@ set -u
 PHASE=${1:?phase: install | bench | tracking | offpolicy}
 OUT=${OUT:-gpu_out}; mkdir -p "$OUT"; OUT=$(cd "$OUT" && pwd)
 CLIP=${CLIP:-.gpu/data/dance.csv}
-RUNS=/root/runs
+RUNS=${RUNS:-/root/runs}
 RES=/root/results/$PHASE; mkdir -p "$RES" "$RUNS"
 export PYTHONPATH=/root/gpu/site PYTHONUNBUFFERED=1 WANDB_MODE=offline
 LOG="$OUT/$PHASE.log"
@@ -109,40 +109,50 @@ tracking)
 offpolicy)
   # Seven runs share the card, so their wall-clock says nothing; their curves (per env step) do.
   step "SAC, MeanSAC, PPO on the walk and dance clips (4096 envs), TD-MPC2 on G1 and the walker (512), walker pipeline: concurrently"
-  M=${TRAIN_MIN:-5.5}
+  M=${TRAIN_MIN:-5.5} N=${NUM_ENVS:-4096} NT=${TD_ENVS:-512} NE=${EVAL_ENVS:-1024}
+  pids=()  # waited for by pid: a bare `wait` would also wait for the log's tee, which never ends
+  train() {  # train LOG OVERRIDES...: one run in the background, its output in $RES/LOG.log
+    local log=$1; shift
+    timeout 480 python3 -m locomimic.cli.train time_limit_min=$M +env.capture_step=${CAPTURE:-true} "$@" \
+        > "$RES/$log.log" 2>&1 &
+    pids+=($!)
+  }
+  evaluate() {  # evaluate NAME RUN_DIR [NUM_ENVS]: locomimic-eval in the background, JSON to $RES/eval_NAME.json
+    timeout 120 python3 -m locomimic.cli.eval run_dir="$2" num_envs=${3:-$NE} output="$RES/eval_$1.json" \
+        > "$RES/eval_$1.log" 2>&1 &
+    pids+=($!)
+  }
+  G1="task=Tracking-Flat-G1 env.num_envs=$N"
   for a in sac meansac; do
-    timeout 480 python3 -m locomimic.cli.train task=Tracking-Flat-G1 agent=$a env.num_envs=4096 iterations=${SAC_ITS:-4000} \
-        time_limit_min=$M runs_root=$RUNS logger=none +env.capture_step=${CAPTURE:-true} > "$RES/train_$a.log" 2>&1 &
+    train train_$a $G1 agent=$a iterations=${SAC_ITS:-4000} runs_root=$RUNS logger=none
   done
-  timeout 480 python3 -m locomimic.cli.train task=Tracking-Flat-G1 agent=tdmpc2 env.num_envs=512 iterations=100000 \
-      time_limit_min=$M runs_root=$RUNS logger=none +env.capture_step=${CAPTURE:-true} > "$RES/train_tdmpc2.log" 2>&1 &
-  timeout 480 python3 -m locomimic.cli.train task=Tracking-Flat-G1 env.num_envs=4096 iterations=100000 \
-      time_limit_min=$M runs_root=$RUNS/walk logger=tensorboard +env.capture_step=${CAPTURE:-true} > "$RES/train_ppo_walk.log" 2>&1 &
-  timeout 480 python3 -m locomimic.cli.train task=Tracking-Flat-G1 env.num_envs=4096 iterations=100000 \
-      +env.motion_file="$PWD/${DANCE:-.gpu/dance/dance.npz}" time_limit_min=$M runs_root=$RUNS/dance \
-      logger=tensorboard +env.capture_step=${CAPTURE:-true} > "$RES/train_ppo_dance.log" 2>&1 &
-  timeout 480 python3 -m locomimic.cli.train task=PassiveWalker agent=tdmpc2 env.num_envs=512 iterations=100000 \
-      time_limit_min=$M runs_root=$RUNS logger=none +env.capture_step=${CAPTURE:-true} > "$RES/train_tdmpc2_walker.log" 2>&1 &
-  timeout 480 python3 -m locomimic.cli.pipeline passive_walker --set device=cuda --set video=false \
+  train train_tdmpc2 task=Tracking-Flat-G1 agent=tdmpc2 env.num_envs=$NT iterations=100000 runs_root=$RUNS logger=none
+  train train_ppo_walk $G1 iterations=100000 runs_root=$RUNS/walk logger=tensorboard
+  train train_ppo_dance $G1 iterations=100000 +env.motion_file="$PWD/${DANCE:-.gpu/dance/dance.npz}" \
+      runs_root=$RUNS/dance logger=tensorboard
+  train train_tdmpc2_walker task=PassiveWalker agent=tdmpc2 env.num_envs=$NT iterations=100000 runs_root=$RUNS logger=none
+  timeout 480 python3 -m locomimic.cli.pipeline passive_walker --set device=${PIPELINE_DEVICE:-cuda} --set video=false \
       --set runs_root=$RUNS > "$RES/walker_pipeline.log" 2>&1 &
-  wait
+  pids+=($!)
+  wait "${pids[@]}"; pids=()
+  step "locomimic-eval of every run (concurrently)"
   for a in sac meansac tdmpc2; do
     run=$(ls -d $RUNS/Tracking-Flat-G1/$a/* 2>/dev/null | tail -1)
     [ -n "$run" ] || { echo "no $a run"; continue; }
-    grep -v "^Module \|^Warp " "$RES/train_$a.log" | tail -4
     cp "$run/metrics.jsonl" "$RES/metrics_$a.jsonl" 2>/dev/null
-    step "locomimic-eval $a"
-    timeout 60 python3 -m locomimic.cli.eval run_dir="$run" num_envs=1024 output="$RES/eval_$a.json" 2>&1 | quiet | tail -8
+    evaluate $a "$run" $([ $a = tdmpc2 ] && echo ${TD_EVAL_ENVS:-32})  # MPPI plans each step: fewer envs
   done
   run=$(ls -d $RUNS/PassiveWalker/tdmpc2/* 2>/dev/null | tail -1)
   [ -n "$run" ] && cp "$run/metrics.jsonl" "$RES/metrics_tdmpc2_walker.jsonl"
   for clip in walk dance; do
     run=$(ls -d $RUNS/$clip/Tracking-Flat-G1/ppo/* 2>/dev/null | tail -1)
     [ -n "$run" ] || { echo "no ppo $clip run"; continue; }
-    grep -v "^Module \|^Warp " "$RES/train_ppo_$clip.log" | tail -4
     find "$run" -name "events.out.tfevents*" -exec cp {} "$RES"/${clip}_ppo.tfevents \;
-    step "locomimic-eval ppo $clip"
-    timeout 60 python3 -m locomimic.cli.eval run_dir="$run" num_envs=1024 output="$RES/eval_ppo_$clip.json" 2>&1 | quiet | tail -8
+    evaluate ppo_$clip "$run"
+  done
+  wait "${pids[@]}"
+  for log in "$RES"/train_*.log "$RES"/eval_*.log; do
+    echo "--- $(basename "$log")"; grep -v "^Module \|^Warp " "$log" | tail -6
   done
   tail -25 "$RES/walker_pipeline.log"
   w=$(ls -d $RUNS/PassiveWalker/pipeline/* 2>/dev/null | tail -1)

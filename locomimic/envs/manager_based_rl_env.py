@@ -142,8 +142,7 @@ class ManagerBasedRlEnv:
         if not self._capturable():
             return self._finish(*self._step(action))
         key = (self.noise_enabled, self.record_final_obs)
-        graph = self._step_graphs.get(key, False)
-        if graph is False:  # first step with these switches: eager, and the in-place audit
+        if key not in self._step_graphs:  # first step with these switches: eager, and the in-place audit
             before = self.state_pointers()
             out = self._finish(*self._step(action))
             moved = rebound_tensors(before, self.state_pointers())
@@ -152,6 +151,7 @@ class ManagerBasedRlEnv:
                             "updated in place during a step: %s", ", ".join(moved[:8]))
             self._step_graphs[key] = None if moved else self._record(action)
             return out
+        graph = self._step_graphs[key]
         if graph is None:
             return self._finish(*self._step(action))
         return self._finish(*graph.replay(action))
