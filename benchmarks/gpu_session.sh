@@ -122,6 +122,10 @@ offpolicy)
         > "$RES/eval_$1.log" 2>&1 &
     pids+=($!)
   }
+  keep() {  # keep NAME RUN_DIR: the run's configs and logs (not its checkpoints) in $RES/runs/NAME
+    mkdir -p "$RES/runs/$1" && find "$2" -maxdepth 1 \( -name "*.yaml" -o -name "metrics.jsonl" \
+        -o -name "events.out.tfevents*" \) -exec cp {} "$RES/runs/$1/" \;
+  }
   G1="task=Tracking-Flat-G1 env.num_envs=$N"
   for a in sac meansac; do
     train train_$a $G1 agent=$a iterations=${SAC_ITS:-4000} runs_root=$RUNS logger=none
@@ -139,15 +143,15 @@ offpolicy)
   for a in sac meansac tdmpc2; do
     run=$(ls -d $RUNS/Tracking-Flat-G1/$a/* 2>/dev/null | tail -1)
     [ -n "$run" ] || { echo "no $a run"; continue; }
-    cp "$run/metrics.jsonl" "$RES/metrics_$a.jsonl" 2>/dev/null
+    keep $a "$run"
     evaluate $a "$run" $([ $a = tdmpc2 ] && echo ${TD_EVAL_ENVS:-32})  # MPPI plans each step: fewer envs
   done
   run=$(ls -d $RUNS/PassiveWalker/tdmpc2/* 2>/dev/null | tail -1)
-  [ -n "$run" ] && cp "$run/metrics.jsonl" "$RES/metrics_tdmpc2_walker.jsonl"
+  [ -n "$run" ] && keep tdmpc2_walker "$run"
   for clip in walk dance; do
     run=$(ls -d $RUNS/$clip/Tracking-Flat-G1/ppo/* 2>/dev/null | tail -1)
     [ -n "$run" ] || { echo "no ppo $clip run"; continue; }
-    find "$run" -name "events.out.tfevents*" -exec cp {} "$RES"/${clip}_ppo.tfevents \;
+    keep ppo_$clip "$run"
     evaluate ppo_$clip "$run"
   done
   wait "${pids[@]}"

@@ -1,0 +1,130 @@
+"""Learning curves of training runs: mean return and episode length against env steps, one PNG.
+
+    python benchmarks/plot_curves.py docs/img/sac_vs_meansac_g1.png SAC=RUN_DIR MeanSAC=RUN_DIR \
+        [--title "..."] [--json curves.json]
+
+``RUN_DIR`` is a run folder of ``locomimic-train`` (``config.yaml`` and ``env_config.yaml`` beside
+the logs). Off-policy runners (SAC, MeanSAC, TD-MPC2) write ``metrics.jsonl`` (one env step per env
+per iteration); PPO runs are read from rsl-rl's TensorBoard events (``num_steps_per_env`` steps per
+iteration), which also carry wall-clock. The table printed (and written with ``--json``) gives, per
+run, the last return and episode length and the first env step (and second of wall-clock, where
+logged) at which the mean episode length reached 95 % of the episode limit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import yaml
+
+FULL_LENGTH = 0.95  # "full-length episodes": mean length at 95 % of the limit
+
+
+def _read_yaml(path: Path) -> dict:
+    if not path.is_file():
+        raise SystemExit(f"{path}: missing (expected a locomimic-train run folder)")
+    return yaml.safe_load(path.read_text())
+
+
+def load_run(run_dir: Path) -> dict:
+    """``{"env_steps", "return", "length", "wall_s", "max_length"}`` of one run (lists, same length)."""
+    cfg = _read_yaml(run_dir / "config.yaml")
+    env = _read_yaml(run_dir / "env_config.yaml")
+    num_envs = int(env["scene"]["num_envs"])
+    max_length = env["episode_length_s"] / (env["sim"]["timestep"] * env["decimation"])
+    jsonl = run_dir / "metrics.jsonl"
+    if jsonl.is_file():  # locomimic's logger: one row per logged iteration
+        rows = [json.loads(line) for line in jsonl.read_text().splitlines() if line.strip()]
+        rows = [r for r in rows if "episode/return" in r]
+        steps_per_it = num_envs * int(cfg["agent"].get("num_steps_per_env", 1))
+        return {
+            "env_steps": [r["iteration"] * steps_per_it for r in rows],
+            "return": [r["episode/return"] for r in rows],
+            "length": [r["episode/length"] for r in rows],
+            "wall_s": None,
+            "max_length": max_length,
+        }
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(run_dir), size_guidance={"scalars": 0})
+    events.Reload()
+    if "Train/mean_reward" not in events.Tags()["scalars"]:
+        raise SystemExit(f"{run_dir}: no metrics.jsonl and no 'Train/mean_reward' in TensorBoard events")
+    rewards, lengths = events.Scalars("Train/mean_reward"), events.Scalars("Train/mean_episode_length")
+    steps_per_it = num_envs * int(cfg["agent"]["num_steps_per_env"])
+    start = events.FirstEventTimestamp()
+    return {
+        "env_steps": [(e.step + 1) * steps_per_it for e in rewards],
+        "return": [e.value for e in rewards],
+        "length": [e.value for e in lengths],
+        "wall_s": [e.wall_time - start for e in lengths],
+        "max_length": max_length,
+    }
+
+
+def summarize(run: dict) -> dict:
+    """Last return / length, and when the episodes first reached full length."""
+    first = next((k for k, v in enumerate(run["length"]) if v >= FULL_LENGTH * run["max_length"]), None)
+    return {
+        "env_steps": run["env_steps"][-1] if run["env_steps"] else 0,
+        "final_return": run["return"][-1] if run["return"] else None,
+        "final_length": run["length"][-1] if run["length"] else None,
+        "max_length": run["max_length"],
+        "full_length_env_steps": None if first is None else run["env_steps"][first],
+        "full_length_wall_s": None if first is None or run["wall_s"] is None else run["wall_s"][first],
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("output", type=Path, help="PNG to write")
+    parser.add_argument("runs", nargs="+", help="LABEL=RUN_DIR")
+    parser.add_argument("--title", default="")
+    parser.add_argument("--json", type=Path, help="also write the summary table as JSON")
+    args = parser.parse_args(argv)
+
+    runs = {}
+    for spec in args.runs:
+        label, sep, path = spec.partition("=")
+        if not sep:
+            raise SystemExit(f"{spec!r}: expected LABEL=RUN_DIR")
+        runs[label] = load_run(Path(path))
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_ret, ax_len) = plt.subplots(1, 2, figsize=(11, 4))
+    for label, run in runs.items():
+        ax_ret.plot(run["env_steps"], run["return"], label=label)
+        ax_len.plot(run["env_steps"], run["length"], label=label)
+    for ax, name in ((ax_ret, "mean episode return"), (ax_len, "mean episode length [steps]")):
+        ax.set_xlabel("env steps")
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+    ax_len.axhline(next(iter(runs.values()))["max_length"], color="grey", ls=":", lw=1)
+    ax_ret.legend()
+    fig.suptitle(args.title)
+    fig.tight_layout()
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.output, dpi=110)
+
+    table = {label: summarize(run) for label, run in runs.items()}
+    def cell(value, spec: str) -> str:
+        width = int(spec.split(".")[0].rstrip(",f"))
+        return f"{'-':>{width}}" if value is None else format(value, spec)
+
+    print(f"{'run':<16}{'env steps':>14}{'return':>10}{'ep len':>9}{'full length at':>16}{'wall [s]':>10}")
+    for label, row in table.items():
+        print(f"{label:<16}{row['env_steps']:>14,}{cell(row['final_return'], '10.2f')}{cell(row['final_length'], '9.1f')}"
+              f"{cell(row['full_length_env_steps'], '16,')}{cell(row['full_length_wall_s'], '10.0f')}")
+    print(f"wrote {args.output}")
+    if args.json:
+        args.json.write_text(json.dumps(table, indent=2))
+
+
+if __name__ == "__main__":
+    main()

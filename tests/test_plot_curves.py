@@ -1,0 +1,58 @@
+"""benchmarks/plot_curves.py reads both log formats and finds when episodes reach full length."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import time
+from pathlib import Path
+
+import yaml
+
+_SPEC = importlib.util.spec_from_file_location(
+    "plot_curves", Path(__file__).resolve().parents[1] / "benchmarks" / "plot_curves.py")
+plot_curves = importlib.util.module_from_spec(_SPEC)
+_SPEC.loader.exec_module(plot_curves)
+
+ENV = {"scene": {"num_envs": 4}, "sim": {"timestep": 0.005}, "decimation": 4, "episode_length_s": 1.0}  # 50 steps
+
+
+def _run_dir(tmp_path: Path, name: str, agent: dict) -> Path:
+    run = tmp_path / name
+    run.mkdir()
+    (run / "config.yaml").write_text(yaml.safe_dump({"agent": agent}))
+    (run / "env_config.yaml").write_text(yaml.safe_dump(ENV))
+    return run
+
+
+def test_metrics_jsonl_run(tmp_path):
+    run = _run_dir(tmp_path, "sac", {"runner": "sac"})
+    rows = [{"iteration": 1, "episode/count": 0.0}]  # no episode ended yet: not a point of the curve
+    rows += [{"iteration": it, "episode/count": 2.0, "episode/return": float(it), "episode/length": length}
+             for it, length in ((10, 20.0), (20, 47.6), (30, 48.0))]
+    (run / "metrics.jsonl").write_text("\n".join(json.dumps(r) for r in rows))
+    curve = plot_curves.load_run(run)
+    assert curve["env_steps"] == [40, 80, 120] and curve["max_length"] == 50
+    summary = plot_curves.summarize(curve)
+    assert summary["full_length_env_steps"] == 80 and summary["final_return"] == 30.0  # 47.6 >= 0.95 * 50
+    assert summary["full_length_wall_s"] is None
+
+
+def test_tensorboard_run_and_png(tmp_path):
+    from torch.utils.tensorboard import SummaryWriter
+
+    run = _run_dir(tmp_path, "ppo", {"runner": "ppo", "num_steps_per_env": 24})
+    writer = SummaryWriter(log_dir=str(run))  # its first event (the file header) is the run's start
+    start = time.time()
+    for it, length in enumerate((10.0, 30.0, 49.0)):
+        writer.add_scalar("Train/mean_reward", it * 2.0, it, walltime=start + 60 * it)
+        writer.add_scalar("Train/mean_episode_length", length, it, walltime=start + 60 * it)
+    writer.close()
+    curve = plot_curves.load_run(run)
+    assert curve["env_steps"] == [96, 192, 288] and curve["length"] == [10.0, 30.0, 49.0]
+    summary = plot_curves.summarize(curve)
+    assert summary["full_length_env_steps"] == 288 and abs(summary["full_length_wall_s"] - 120) < 5
+
+    png, table = tmp_path / "curves.png", tmp_path / "curves.json"
+    plot_curves.main([str(png), f"PPO={run}", "--json", str(table)])
+    assert png.stat().st_size > 0 and json.loads(table.read_text())["PPO"]["final_length"] == 49.0
