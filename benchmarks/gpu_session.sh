@@ -11,7 +11,7 @@
 #
 # Each phase writes <phase>.log and <phase>.tar (JSON, metrics, eval results) into $OUT (default gpu_out).
 # CLIP is the LAFAN1 dance clip (CSV) for the side-by-side run; TRAIN_MIN the tracking run's minutes;
-# CAPTURE=false runs our env op by op (the recorded step is on here: run the bench phase's tests first).
+# CAPTURE=true / false forces the recorded step on or off (default: on where the step-graph tests passed).
 set -u
 PHASE=${1:?phase: install | bench | tracking | offpolicy}
 OUT=${OUT:-gpu_out}; mkdir -p "$OUT"; OUT=$(cd "$OUT" && pwd)
@@ -26,6 +26,9 @@ save() { tar cf "$OUT/$PHASE.tar" -C "$RES" . 2>/dev/null; }  # after every step
 step() { save; echo; echo "=== $* ($(date +%T))"; }
 bench() { local t=$1; shift; timeout "$t" python3 -m locomimic.cli.bench "$@" 2>&1 | quiet; }
 finish() { save; echo "=== done $PHASE ($(date +%T))"; }
+# The recorded step (capture_step) where the bench phase's step-graph tests passed on this machine,
+# else op by op; CAPTURE=true / false overrides.
+cap() { if [ "${CAPTURE:-auto}" != auto ]; then echo "$CAPTURE"; elif [ -f /root/step_graph_ok ]; then echo true; else echo false; fi; }
 
 case "$PHASE" in
 install)
@@ -53,7 +56,7 @@ bench)  # BENCH_ITEMS picks and orders the items (default: all)
       step "ours vs mjlab, G1 tracking, dance clip, 4096 envs"
       timeout 300 python3 benchmarks/side_by_side.py --mjlab-python python3 --device cuda --num-envs 4096 \
           --mjlab-pythonpath "$PWD/benchmarks/mjlab_shim:/root/mjlab/site:/root/gpu/site" --clip "$CLIP" \
-          --steps 50 --repeats 3 --rounds ${ROUNDS:-2} --ours-set capture_step=${CAPTURE:-true} \
+          --steps 50 --repeats 3 --rounds ${ROUNDS:-2} --ours-set capture_step=$(cap) \
           --json "$RES/side_by_side_4096.json" 2>&1 | quiet ;;
     g1env)
       step "G1 tracking env, 4096 envs: recorded step, op-by-op step, physics alone"
@@ -64,11 +67,17 @@ bench)  # BENCH_ITEMS picks and orders the items (default: all)
       bench 60 sim --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --json "$RES/sim_g1_4096.json" ;;
     ppo)
       step "G1 tracking: PPO iteration, 4096 envs"
-      bench 90 ppo --task Tracking-Flat-G1 --num-envs 4096 --repeats 3 --set capture_step=${CAPTURE:-true} \
+      bench 90 ppo --task Tracking-Flat-G1 --num-envs 4096 --repeats 3 --set capture_step=$(cap) \
           --json "$RES/ppo_g1_4096.json" ;;
     tests)
       step "GPU-marked tests"
-      timeout 100 python3 -m pytest -q -m gpu tests/ -p no:cacheprovider 2>&1 | tail -15 ;;
+      timeout 150 python3 -m pytest -q -rA -m gpu tests/ -p no:cacheprovider > "$RES/tests.log" 2>&1
+      grep "^PASSED\|^FAILED\|^ERROR\|passed\|failed" "$RES/tests.log" | tail -15
+      if grep -q "^PASSED tests/test_step_graph.py" "$RES/tests.log" \
+          && ! grep -q "^FAILED tests/test_step_graph.py\|^ERROR tests/test_step_graph.py" "$RES/tests.log"; then
+        touch /root/step_graph_ok
+      fi
+      echo "recorded step for the runs that follow: capture_step=$(cap)" ;;
     walker)
       step "passive walker env"
       for n in ${WALKER_ENVS:-262144 65536}; do  # the first run also compiles the walker's kernels
@@ -97,7 +106,7 @@ bench)  # BENCH_ITEMS picks and orders the items (default: all)
 tracking)
   step "PPO, Tracking-Flat-G1, 4096 envs, walk clip, ${TRAIN_MIN:-7.5} min"
   timeout 560 python3 -m locomimic.cli.train task=Tracking-Flat-G1 env.num_envs=4096 iterations=100000 \
-      time_limit_min=${TRAIN_MIN:-7.5} runs_root=$RUNS logger=tensorboard +env.capture_step=${CAPTURE:-true} 2>&1 | quiet
+      time_limit_min=${TRAIN_MIN:-7.5} runs_root=$RUNS logger=tensorboard +env.capture_step=$(cap) 2>&1 | quiet
   run=$(ls -d $RUNS/Tracking-Flat-G1/ppo/* | tail -1)
   step "locomimic-eval $run"
   timeout 60 python3 -m locomimic.cli.eval run_dir="$run" num_envs=1024 output="$RES/eval_tracking_ppo.json" 2>&1 | quiet
@@ -113,7 +122,7 @@ offpolicy)
   pids=()  # waited for by pid: a bare `wait` would also wait for the log's tee, which never ends
   train() {  # train LOG OVERRIDES...: one run in the background, its output in $RES/LOG.log
     local log=$1; shift
-    timeout 480 python3 -m locomimic.cli.train time_limit_min=$M +env.capture_step=${CAPTURE:-true} "$@" \
+    timeout 480 python3 -m locomimic.cli.train time_limit_min=$M +env.capture_step=$(cap) "$@" \
         > "$RES/$log.log" 2>&1 &
     pids+=($!)
   }
