@@ -72,7 +72,7 @@ bench)  # BENCH_ITEMS picks and orders the items (default: all)
     tests)
       step "GPU-marked tests"
       timeout 150 python3 -m pytest -q -rA -m gpu tests/ -p no:cacheprovider > "$RES/tests.log" 2>&1
-      grep "^PASSED\|^FAILED\|^ERROR\|passed\|failed" "$RES/tests.log" | tail -15
+      grep "^PASSED\|^FAILED\|^ERROR\|passed\|failed\|skipped" "$RES/tests.log" | tail -15
       if grep -q "^PASSED tests/test_step_graph.py" "$RES/tests.log" \
           && ! grep -q "^FAILED tests/test_step_graph.py\|^ERROR tests/test_step_graph.py" "$RES/tests.log"; then
         touch /root/step_graph_ok
