@@ -23,6 +23,10 @@ class TaskSpec:
     agents: dict[str, Callable[[], Any]] = field(default_factory=dict)
     """Agent name -> factory of that agent's default config for this task (``"ppo"``, ``"sac"`` ...)."""
     description: str = ""
+    agent_env: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Agent name -> env overrides (dotted paths, as ``+env.`` on the command line) that this task
+    applies when trained with that agent, under the command line's (e.g. uniform motion sampling
+    for the off-policy agents, whose replay buffer a moving start distribution would make stale)."""
 
 
 _REGISTRY: dict[str, TaskSpec] = {}
@@ -34,9 +38,10 @@ def register_task(
     env_cfg: Callable[[], Any],
     agents: dict[str, Callable[[], Any]] | None = None,
     description: str = "",
+    agent_env: dict[str, dict[str, Any]] | None = None,
 ) -> None:
     """Register a task under ``name``; re-registering the same name replaces it."""
-    _REGISTRY[name] = TaskSpec(name, env_cfg, dict(agents or {}), description)
+    _REGISTRY[name] = TaskSpec(name, env_cfg, dict(agents or {}), description, dict(agent_env or {}))
 
 
 def _discover() -> None:

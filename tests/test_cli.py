@@ -118,3 +118,21 @@ def test_wandb_offline_logging_needs_no_network(tmp_path, monkeypatch):
                     logger="wandb")
     offline = list(run.rglob("offline-run-*"))
     assert offline, f"no offline wandb run under {run}"
+
+
+@pytest.mark.parametrize(("agent", "extra", "expected"), [
+    ("ppo", [], "adaptive"),
+    ("sac", [], "uniform"),  # the task's env default for the off-policy agents
+    ("meansac", [], "uniform"),
+    ("sac", ["+env.commands.motion.sampling_mode=adaptive"], "adaptive"),  # the command line wins
+])
+def test_task_env_defaults_per_agent(agent, extra, expected):
+    from locomimic.cli.common import resolve_run_config
+
+    args = ["task=Tracking-Flat-G1", f"agent={agent}", *extra]
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+        cfg = compose(config_name="train", overrides=args)
+    resolved, env_cfg = resolve_run_config(cfg, args, agent)
+    assert env_cfg.commands["motion"].sampling_mode == expected
+    if agent != "ppo":  # recorded with the run, so eval and play rebuild the same env
+        assert resolved["env_overrides"]["commands.motion.sampling_mode"] == expected

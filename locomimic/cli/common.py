@@ -109,6 +109,9 @@ def resolve_run_config(cfg: DictConfig, cli_overrides: list[str], agent_choice: 
     env_over = {k[len("env."):]: v for k, v in parsed.items() if k.startswith("env.")}
     for key, value in _flatten(OmegaConf.to_container(cfg.env)).items():
         env_over.setdefault(key, value)
+    for key, value in spec.agent_env.get(agent_choice or runner, {}).items():  # the task's, for this agent
+        if env_over.get(key) is None:
+            env_over[key] = value
     apply_env_overrides(env_cfg, env_over)
     env_cfg.seed = int(cfg.seed)
     resolved = OmegaConf.to_container(cfg, resolve=True)

@@ -8,17 +8,23 @@ from locomimic.tasks.tracking.tracking_env_cfg import (
     tracking_play_cfg,
 )
 
+# SAC-style agents start episodes uniformly over the clip: adaptive sampling moves the start
+# distribution under the replay buffer, which made the report's SAC diverge (its appendix D).
+OFF_POLICY_ENV = {agent: {"commands.motion.sampling_mode": "uniform"} for agent in ("sac", "meansac")}
+
 register_task(
     "Tracking-Flat-G1",
     TrackingEnvCfg,
     agents={"ppo": tracking_ppo_cfg},
     description="Unitree G1 tracks a motion clip (default: the embedded walk) on flat ground; actor 160, critic 286.",
+    agent_env=OFF_POLICY_ENV,
 )
 register_task(
     "Tracking-Flat-G1-NoStateEstimation",
     tracking_no_state_estimation_cfg,
     agents={"ppo": tracking_ppo_cfg},
     description="Tracking-Flat-G1 without the anchor position error and base linear velocity in the actor (154).",
+    agent_env=OFF_POLICY_ENV,
 )
 register_task(
     "Tracking-Flat-G1-Play",
