@@ -1,18 +1,12 @@
 """Render a G1 motion clip offscreen to an MP4 or to PNG frames, with an optional translucent ghost.
 
-MuJoCo picks its OpenGL backend when it is first imported, from ``MUJOCO_GL``. When that variable
-is unset (the usual case on a headless machine, where the default GLFW needs a display),
-:func:`gl_backend` probes EGL, then OSMesa, each in a short-lived subprocess, and switches this
-process's rendering to the first that makes a context.
+The OpenGL backend is :func:`locomimic.envs.render.gl_backend`'s (EGL or OSMesa, probed when
+``MUJOCO_GL`` is unset).
 """
 
 from __future__ import annotations
 
-import functools
-import importlib
 import os
-import subprocess
-import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,10 +14,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from locomimic.envs.render import gl_backend
 from locomimic.motions.formats import MotionClip, load_npz
 from locomimic.robots.unitree_g1 import JOINT_NAMES, ROOT_BODY_NAME, g1_scene_spec, g1_spec
 
-HEADLESS_BACKENDS = ("egl", "osmesa")
 GHOST_RGBA = (0.35, 0.65, 1.0, 0.35)
 GHOST_PREFIX = "ghost/"
 CAMERA_DISTANCE = 2.8
@@ -32,45 +26,6 @@ CAMERA_AZIMUTH = 135.0
 CAMERA_ELEVATION = -15.0
 CAMERA_SMOOTHING_S = 0.5
 """The camera follows the pelvis averaged over this window, so the sway does not shake the view."""
-
-_PROBE = (
-    "import mujoco; r = mujoco.Renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 8, 8); "
-    "r.render(); r.close()"
-)
-
-
-def _probe(backend: str) -> str | None:
-    """None when a fresh process renders with ``backend``, else the last line of its error."""
-    probe = subprocess.run(
-        [sys.executable, "-c", _PROBE], env={**os.environ, "MUJOCO_GL": backend},
-        capture_output=True, text=True, timeout=120,
-    )
-    return None if probe.returncode == 0 else (probe.stderr.strip().splitlines() or ["no output"])[-1]
-
-
-@functools.cache
-def gl_backend() -> str:
-    """The OpenGL backend for offscreen rendering: ``MUJOCO_GL`` if set, else the first of egl, osmesa that works.
-
-    Raises ``RuntimeError`` naming what was tried when none works (on Debian, ``libegl1`` provides EGL).
-    """
-    requested = os.environ.get("MUJOCO_GL", "").strip().lower()
-    if requested:  # MuJoCo already chose it at import; only check that it works
-        error = _probe(requested)
-        if error is not None:
-            raise RuntimeError(f"offscreen rendering with MUJOCO_GL={requested} fails: {error}")
-        return requested
-    failures = []
-    for name in HEADLESS_BACKENDS:
-        error = _probe(name)
-        if error is None:
-            gl_context = importlib.import_module("mujoco.rendering.classic.gl_context")
-            gl_context.GLContext = importlib.import_module(f"mujoco.{name}").GLContext
-            os.environ["MUJOCO_GL"] = name  # child processes start on the same backend
-            return name
-        failures.append(f"{name}: {error}")
-    raise RuntimeError("no offscreen OpenGL backend works (MUJOCO_GL unset): " + "; ".join(failures))
-
 
 def _render_model(width: int, height: int, with_ghost: bool) -> mujoco.MjModel:
     spec = g1_scene_spec(with_actuators=False)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -101,6 +102,22 @@ def test_export_and_play_commands(tmp_path):
     env, runner, _ = load_run(run, device="cpu", num_envs=2)
     stats = rollout(env, runner, steps=20)
     assert "episode/count" in stats
+
+    from locomimic.envs.render import gl_backend
+
+    try:
+        gl_backend()
+    except RuntimeError as e:
+        pytest.skip(str(e))
+    # a user's shell: MUJOCO_GL unset, so the play command must pick a headless backend itself
+    env_vars = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    out = subprocess.run(
+        [sys.executable, "-m", "locomimic.cli.play", f"run_dir={run}", "steps=5", "num_envs=1",
+         f"video={tmp_path}/play.mp4", "device=cpu"],
+        capture_output=True, text=True, timeout=300, env=env_vars,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert (tmp_path / "play.mp4").stat().st_size > 0
 
 
 def test_export_of_missing_run_fails_cleanly(tmp_path):

@@ -74,9 +74,7 @@ def stage_final(cfg, out: Path, arms: dict[str, list[PpoRun]], bc_path: Path) ->
     frames, renderer = [], None
     if cfg.video:
         from locomimic.envs.render import EnvRenderer
-        from locomimic.motions.render import gl_backend
 
-        gl_backend()
         renderer = EnvRenderer(env, width=480, height=360)
         renderer.camera.distance, renderer.camera.elevation = 3.5, -5.0  # side view, the horizon in frame
     stride = max(1, round(0.02 / env.step_dt))  # 50 fps
