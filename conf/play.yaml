@@ -8,6 +8,7 @@ steps: 500
 seed: 0
 device: auto
 video: null           # an .mp4 path: render env 0 offscreen
+sampling: start       # motion commands: start | uniform | adaptive | null (the run's own)
 defaults:
   - _self_
   - override hydra/job_logging: disabled

@@ -154,20 +154,14 @@ def format_report(result: dict[str, Any]) -> str:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="eval", version_base=None)
 def _main(cfg: DictConfig) -> None:
-    import yaml
-
-    from locomimic.cli.common import ConfigError, load_run
+    from locomimic.cli.common import ConfigError, load_run, run_task
     from locomimic.registry import get_task
 
     run_dir = Path(cfg.run_dir)
     try:
         if cfg.sampling not in (None, "start", "uniform", "adaptive"):
             raise ConfigError(f"sampling={cfg.sampling!r}: expected start, uniform, adaptive or null (the run's)")
-        cfg_path = run_dir / "config.yaml"
-        if not cfg_path.is_file():
-            raise ConfigError(f"run_dir={str(run_dir)!r}: no config.yaml (is this a locomimic run folder?)")
-        task = yaml.safe_load(cfg_path.read_text())["task"]
-        over = eval_env_overrides(get_task(task).env_cfg(), bool(cfg.pushes), cfg.sampling)
+        over = eval_env_overrides(get_task(run_task(run_dir)).env_cfg(), bool(cfg.pushes), cfg.sampling)
         env, runner, resolved = load_run(run_dir, device=cfg.device, num_envs=cfg.num_envs,
                                          checkpoint=cfg.checkpoint, env_overrides=over)
     except (ConfigError, KeyError) as e:
