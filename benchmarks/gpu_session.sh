@@ -139,11 +139,11 @@ offpolicy)
   for a in sac meansac; do
     train train_$a $G1 agent=$a iterations=${SAC_ITS:-4000} runs_root=$RUNS logger=none
   done
-  train train_tdmpc2 task=Tracking-Flat-G1 agent=tdmpc2 env.num_envs=$NT iterations=100000 runs_root=$RUNS logger=none
+  train train_tdmpc2 task=Tracking-Flat-G1 agent=tdmpc2 env.num_envs=$NT agent.explore_envs=$((NT / 4)) iterations=100000 runs_root=$RUNS logger=none
   train train_ppo_walk $G1 iterations=100000 runs_root=$RUNS/walk logger=tensorboard
   train train_ppo_dance $G1 iterations=100000 +env.motion_file="$PWD/${DANCE:-.gpu/dance/dance.npz}" \
       runs_root=$RUNS/dance logger=tensorboard
-  train train_tdmpc2_walker task=PassiveWalker agent=tdmpc2 env.num_envs=$NT iterations=100000 runs_root=$RUNS logger=none
+  train train_tdmpc2_walker task=PassiveWalker agent=tdmpc2 env.num_envs=$NT agent.explore_envs=$((NT / 4)) iterations=100000 runs_root=$RUNS logger=none
   timeout 480 python3 -m locomimic.cli.pipeline passive_walker --set device=${PIPELINE_DEVICE:-cuda} --set video=false \
       --set runs_root=$RUNS > "$RES/walker_pipeline.log" 2>&1 &
   pids+=($!)
