@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 
 import yaml
@@ -33,12 +34,12 @@ def load_run(run_dir: Path) -> dict:
     cfg = _read_yaml(run_dir / "config.yaml")
     env = _read_yaml(run_dir / "env_config.yaml")
     num_envs = int(env["scene"]["num_envs"])
-    max_length = env["episode_length_s"] / (env["sim"]["timestep"] * env["decimation"])
+    max_length = math.ceil(env["episode_length_s"] / (env["sim"]["timestep"] * env["decimation"]))  # as the env
     jsonl = run_dir / "metrics.jsonl"
     if jsonl.is_file():  # locomimic's logger: one row per logged iteration
         rows = [json.loads(line) for line in jsonl.read_text().splitlines() if line.strip()]
         rows = [r for r in rows if "episode/return" in r]
-        steps_per_it = num_envs * int(cfg["agent"].get("num_steps_per_env", 1))
+        steps_per_it = num_envs * int(cfg["agent"].get("num_steps_per_iteration", 1))  # SAC's; TD-MPC2 steps once
         return {
             "env_steps": [r["iteration"] * steps_per_it for r in rows],
             "return": [r["episode/return"] for r in rows],
@@ -113,14 +114,14 @@ def main(argv: list[str] | None = None) -> None:
     fig.savefig(args.output, dpi=110)
 
     table = {label: summarize(run) for label, run in runs.items()}
-    def cell(value, spec: str) -> str:
-        width = int(spec.split(".")[0].rstrip(",f"))
-        return f"{'-':>{width}}" if value is None else format(value, spec)
-
-    print(f"{'run':<16}{'env steps':>14}{'return':>10}{'ep len':>9}{'full length at':>16}{'wall [s]':>10}")
+    columns = (  # key, title, width, format
+        ("env_steps", "env steps", 14, ","), ("final_return", "return", 10, ".2f"), ("final_length", "ep len", 9, ".1f"),
+        ("full_length_env_steps", "full length at", 16, ","), ("full_length_wall_s", "wall [s]", 10, ".0f"),
+    )
+    print(f"{'run':<16}" + "".join(f"{title:>{width}}" for _, title, width, _ in columns))
     for label, row in table.items():
-        print(f"{label:<16}{row['env_steps']:>14,}{cell(row['final_return'], '10.2f')}{cell(row['final_length'], '9.1f')}"
-              f"{cell(row['full_length_env_steps'], '16,')}{cell(row['full_length_wall_s'], '10.0f')}")
+        cells = ("-" if row[key] is None else format(row[key], fmt) for key, _, _, fmt in columns)
+        print(f"{label:<16}" + "".join(f"{cell:>{width}}" for cell, (_, _, width, _) in zip(cells, columns)))
     print(f"wrote {args.output}")
     if args.json:
         args.json.write_text(json.dumps(table, indent=2))

@@ -1,6 +1,6 @@
 """Render a G1 motion clip offscreen to an MP4 or to PNG frames, with an optional translucent ghost.
 
-The OpenGL backend is :func:`locomimic.envs.render.gl_backend`'s (EGL or OSMesa, probed when
+The OpenGL backend is :func:`locomimic.utils.gl.gl_backend`'s (EGL or OSMesa, probed when
 ``MUJOCO_GL`` is unset).
 """
 
@@ -14,9 +14,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from locomimic.envs.render import gl_backend
 from locomimic.motions.formats import MotionClip, load_npz
 from locomimic.robots.unitree_g1 import JOINT_NAMES, ROOT_BODY_NAME, g1_scene_spec, g1_spec
+from locomimic.utils.gl import gl_backend
 
 GHOST_RGBA = (0.35, 0.65, 1.0, 0.35)
 GHOST_PREFIX = "ghost/"

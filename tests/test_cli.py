@@ -103,7 +103,7 @@ def test_export_and_play_commands(tmp_path):
     stats = rollout(env, runner, steps=20)
     assert "episode/count" in stats
 
-    from locomimic.envs.render import gl_backend
+    from locomimic.utils.gl import gl_backend
 
     try:
         gl_backend()

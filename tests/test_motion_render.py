@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from locomimic.envs.render import gl_backend
+from locomimic.utils.gl import gl_backend
 from locomimic.motions.render import render_clip
 from locomimic.motions.synth import synthesize_walk_clip
 

@@ -37,6 +37,17 @@ def test_metrics_jsonl_run(tmp_path):
     assert summary["full_length_env_steps"] == 80 and summary["final_return"] == 30.0  # 47.6 >= 0.95 * 50
     assert summary["full_length_wall_s"] is None
 
+    several = _run_dir(tmp_path, "sac2", {"runner": "sac", "num_steps_per_iteration": 2})  # 2 steps per env
+    (several / "metrics.jsonl").write_text("\n".join(json.dumps(r) for r in rows))
+    assert plot_curves.load_run(several)["env_steps"] == [80, 160, 240]
+
+
+def test_episode_limit_is_the_envs(tmp_path):
+    run = _run_dir(tmp_path, "odd", {"runner": "sac"})
+    (run / "env_config.yaml").write_text(yaml.safe_dump({**ENV, "episode_length_s": 1.01}))
+    (run / "metrics.jsonl").write_text("")
+    assert plot_curves.load_run(run)["max_length"] == 51  # ceil(1.01 / 0.02), as ManagerBasedRlEnv rounds
+
 
 def test_tensorboard_run_and_png(tmp_path):
     from torch.utils.tensorboard import SummaryWriter

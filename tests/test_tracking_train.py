@@ -141,6 +141,10 @@ def test_evaluate_works_without_a_motion_command():
     from locomimic.registry import get_task
 
     assert eval_env_overrides(get_task("Cartpole").env_cfg(), pushes=False, sampling="start") == {}
+    from locomimic.cli.common import ConfigError
+
+    with pytest.raises(ConfigError, match="sampling='sometimes': expected start, uniform, adaptive or null"):
+        eval_env_overrides(get_task("Cartpole").env_cfg(), pushes=False, sampling="sometimes")  # eval's and play's check
     env = locomimic.make("Cartpole", num_envs=3)
     runner = SimpleNamespace(act=lambda obs, deterministic=True: torch.zeros(3, 1))
     result = evaluate(env, runner, episodes=5, seed=0)

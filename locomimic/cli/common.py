@@ -170,12 +170,12 @@ def make_runner(env, agent_cfg: dict, log_dir, device: str, logger_cfg: dict):
     return module.make_runner(env, cfg, log_dir=log_dir, device=device, logger_backend=backend)
 
 
-def run_task(run_dir: str | Path) -> str:
-    """The task a run folder was trained on (its ``config.yaml``)."""
+def read_run_config(run_dir: str | Path) -> dict:
+    """The resolved configuration a run folder was trained with (its ``config.yaml``)."""
     cfg_path = Path(run_dir) / "config.yaml"
     if not cfg_path.is_file():
         raise ConfigError(f"run_dir={str(run_dir)!r}: no config.yaml (is this a locomimic run folder?)")
-    return yaml.safe_load(cfg_path.read_text())["task"]
+    return yaml.safe_load(cfg_path.read_text())
 
 
 def load_run(run_dir: str | Path, device: str = "auto", num_envs: int | None = None, checkpoint: str | None = None,
@@ -185,8 +185,7 @@ def load_run(run_dir: str | Path, device: str = "auto", num_envs: int | None = N
     from locomimic.rl import latest_checkpoint
 
     run_dir = Path(run_dir)
-    run_task(run_dir)  # a clear error for a folder that is not a run
-    resolved = yaml.safe_load((run_dir / "config.yaml").read_text())
+    resolved = read_run_config(run_dir)
     spec = get_task(task or resolved["task"])  # e.g. a play variant of the trained task
     env_cfg = spec.env_cfg()
     over = dict(resolved.get("env_overrides", {}))

@@ -23,10 +23,17 @@ from omegaconf import DictConfig
 from locomimic.conf import CONF_DIR
 
 
-def eval_env_overrides(env_cfg, pushes: bool, sampling: str | None) -> dict[str, Any]:
-    """Overrides of a task's env config for evaluation: pushes off, motion sampling fixed."""
-    from locomimic import mdp
+SAMPLING_CHOICES = (None, "start", "uniform", "adaptive")
 
+
+def eval_env_overrides(env_cfg, pushes: bool, sampling: str | None) -> dict[str, Any]:
+    """Overrides of a task's env config for evaluation and play: pushes off unless ``pushes``,
+    motion commands sampling their starts as ``sampling`` says (None: as the run trained)."""
+    from locomimic import mdp
+    from locomimic.cli.common import ConfigError
+
+    if sampling not in SAMPLING_CHOICES:
+        raise ConfigError(f"sampling={sampling!r}: expected start, uniform, adaptive or null (the run's)")
     over: dict[str, Any] = {}
     if sampling is not None:
         for name, cmd in env_cfg.commands.items():
@@ -154,14 +161,13 @@ def format_report(result: dict[str, Any]) -> str:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="eval", version_base=None)
 def _main(cfg: DictConfig) -> None:
-    from locomimic.cli.common import ConfigError, load_run, run_task
+    from locomimic.cli.common import ConfigError, load_run, read_run_config
     from locomimic.registry import get_task
 
     run_dir = Path(cfg.run_dir)
     try:
-        if cfg.sampling not in (None, "start", "uniform", "adaptive"):
-            raise ConfigError(f"sampling={cfg.sampling!r}: expected start, uniform, adaptive or null (the run's)")
-        over = eval_env_overrides(get_task(run_task(run_dir)).env_cfg(), bool(cfg.pushes), cfg.sampling)
+        task = read_run_config(run_dir)["task"]
+        over = eval_env_overrides(get_task(task).env_cfg(), bool(cfg.pushes), cfg.sampling)
         env, runner, resolved = load_run(run_dir, device=cfg.device, num_envs=cfg.num_envs,
                                          checkpoint=cfg.checkpoint, env_overrides=over)
     except (ConfigError, KeyError) as e:

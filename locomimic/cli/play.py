@@ -35,14 +35,12 @@ def rollout(env, runner, steps: int, video: str | None = None) -> dict[str, floa
 
 @hydra.main(config_path=str(CONF_DIR), config_name="play", version_base=None)
 def _main(cfg: DictConfig) -> None:
-    from locomimic.cli.common import ConfigError, load_run, run_task
+    from locomimic.cli.common import ConfigError, load_run, read_run_config
     from locomimic.cli.eval import eval_env_overrides
     from locomimic.registry import get_task
 
     try:
-        if cfg.sampling not in (None, "start", "uniform", "adaptive"):
-            raise ConfigError(f"sampling={cfg.sampling!r}: expected start, uniform, adaptive or null (the run's)")
-        task = cfg.task or run_task(cfg.run_dir)
+        task = cfg.task or read_run_config(cfg.run_dir)["task"]
         # motion commands start where asked, over the run's own mode (e.g. SAC's uniform sampling)
         over = eval_env_overrides(get_task(task).env_cfg(), pushes=True, sampling=cfg.sampling)
         env, runner, _ = load_run(

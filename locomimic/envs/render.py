@@ -1,61 +1,14 @@
-"""Offscreen rendering of one world of a batched env (for play videos and debugging).
-
-MuJoCo picks its OpenGL backend when it is first imported, from ``MUJOCO_GL``: setting the variable
-later changes nothing. When it is unset (the usual case on a headless machine, where the default
-GLFW needs a display), :func:`gl_backend` probes EGL, then OSMesa, each in a short-lived
-subprocess, and switches this process's rendering to the first that makes a context.
-"""
+"""Offscreen rendering of one world of a batched env (for play videos and debugging), on the
+OpenGL backend of :func:`locomimic.utils.gl.gl_backend`."""
 
 from __future__ import annotations
 
-import functools
-import importlib
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-HEADLESS_BACKENDS = ("egl", "osmesa")
-_PROBE = (
-    "import mujoco; r = mujoco.Renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 8, 8); "
-    "r.render(); r.close()"
-)
-
-
-def _probe(backend: str) -> str | None:
-    """None when a fresh process renders with ``backend``, else the last line of its error."""
-    probe = subprocess.run(
-        [sys.executable, "-c", _PROBE], env={**os.environ, "MUJOCO_GL": backend},
-        capture_output=True, text=True, timeout=120,
-    )
-    return None if probe.returncode == 0 else (probe.stderr.strip().splitlines() or ["no output"])[-1]
-
-
-@functools.cache
-def gl_backend() -> str:
-    """The OpenGL backend for offscreen rendering: ``MUJOCO_GL`` if set, else the first of egl, osmesa that works.
-
-    Raises ``RuntimeError`` naming what was tried when none works (on Debian, ``libegl1`` provides EGL).
-    """
-    requested = os.environ.get("MUJOCO_GL", "").strip().lower()
-    if requested:  # MuJoCo already chose it at import; only check that it works
-        error = _probe(requested)
-        if error is not None:
-            raise RuntimeError(f"offscreen rendering with MUJOCO_GL={requested} fails: {error}")
-        return requested
-    failures = []
-    for name in HEADLESS_BACKENDS:
-        error = _probe(name)
-        if error is None:
-            gl_context = importlib.import_module("mujoco.rendering.classic.gl_context")
-            gl_context.GLContext = importlib.import_module(f"mujoco.{name}").GLContext
-            os.environ["MUJOCO_GL"] = name  # child processes start on the same backend
-            return name
-        failures.append(f"{name}: {error}")
-    raise RuntimeError("no offscreen OpenGL backend works (MUJOCO_GL unset): " + "; ".join(failures))
+from locomimic.utils.gl import gl_backend
 
 
 class EnvRenderer:
