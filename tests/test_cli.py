@@ -141,6 +141,7 @@ def test_wandb_offline_logging_needs_no_network(tmp_path, monkeypatch):
     ("ppo", [], "adaptive"),
     ("sac", [], "uniform"),  # the task's env default for the off-policy agents
     ("meansac", [], "uniform"),
+    ("tdmpc2", [], "uniform"),
     ("sac", ["+env.commands.motion.sampling_mode=adaptive"], "adaptive"),  # the command line wins
 ])
 def test_task_env_defaults_per_agent(agent, extra, expected):

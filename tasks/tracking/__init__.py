@@ -8,9 +8,10 @@ from locomimic.tasks.tracking.tracking_env_cfg import (
     tracking_play_cfg,
 )
 
-# SAC-style agents start episodes uniformly over the clip: adaptive sampling moves the start
-# distribution under the replay buffer, which made the report's SAC diverge (its appendix D).
-OFF_POLICY_ENV = {agent: {"commands.motion.sampling_mode": "uniform"} for agent in ("sac", "meansac")}
+# Replay-buffer agents start episodes uniformly over the clip: adaptive sampling moves the start
+# distribution under the replay buffer, which made the report's SAC diverge (its appendix D); the
+# same holds for TD-MPC2's sequence buffer.
+OFF_POLICY_ENV = {agent: {"commands.motion.sampling_mode": "uniform"} for agent in ("sac", "meansac", "tdmpc2")}
 
 register_task(
     "Tracking-Flat-G1",
