@@ -1,14 +1,16 @@
 """Learning curves of training runs: mean return and episode length against env steps, one PNG.
 
     python benchmarks/plot_curves.py docs/img/sac_vs_meansac_g1.png SAC=RUN_DIR MeanSAC=RUN_DIR \
-        [--title "..."] [--json curves.json]
+        [--title "..."] [--smooth 20] [--json curves.json]
 
 ``RUN_DIR`` is a run folder of ``locomimic-train`` (``config.yaml`` and ``env_config.yaml`` beside
 the logs). Off-policy runners (SAC, MeanSAC, TD-MPC2) write ``metrics.jsonl`` (one env step per env
 per iteration); PPO runs are read from rsl-rl's TensorBoard events (``num_steps_per_env`` steps per
 iteration), which also carry wall-clock. The table printed (and written with ``--json``) gives, per
 run, the last return and episode length and the first env step (and second of wall-clock, where
-logged) at which the mean episode length reached 95 % of the episode limit.
+logged) at which the mean episode length reached 95 % of the episode limit. ``--smooth N`` averages
+each point with the ``N - 1`` before it, weighted by the episodes each one ended (off-policy runs
+log the episodes of every iteration, few at a handful of envs); the table reads the smoothed curves.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from itertools import accumulate
 from pathlib import Path
 
 import yaml
@@ -44,6 +47,7 @@ def load_run(run_dir: Path) -> dict:
             "env_steps": [r["iteration"] * steps_per_it for r in rows],
             "return": [r["episode/return"] for r in rows],
             "length": [r["episode/length"] for r in rows],
+            "episodes": [r.get("episode/count", 1.0) for r in rows],
             "wall_s": None,
             "max_length": max_length,
         }
@@ -60,9 +64,23 @@ def load_run(run_dir: Path) -> dict:
         "env_steps": [(e.step + 1) * steps_per_it for e in rewards],
         "return": [e.value for e in rewards],
         "length": [e.value for e in lengths],
+        "episodes": [1.0] * len(rewards),  # rsl-rl's are already means over its last 100 episodes
         "wall_s": [e.wall_time - start for e in lengths],
         "max_length": max_length,
     }
+
+
+def smooth(run: dict, window: int) -> dict:
+    """``run`` with return and length averaged over ``window`` points, weighted by their episodes."""
+    if window <= 1:
+        return run
+    out = dict(run)
+    episodes = [0.0, *accumulate(run["episodes"])]
+    for key in ("return", "length"):
+        total = [0.0, *accumulate(v * c for v, c in zip(run[key], run["episodes"]))]
+        out[key] = [(total[k + 1] - total[max(0, k + 1 - window)]) / (episodes[k + 1] - episodes[max(0, k + 1 - window)])
+                    for k in range(len(run[key]))]
+    return out
 
 
 def summarize(run: dict) -> dict:
@@ -83,20 +101,25 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("output", type=Path, help="PNG to write")
     parser.add_argument("runs", nargs="+", help="LABEL=RUN_DIR")
     parser.add_argument("--title", default="")
+    parser.add_argument("--smooth", type=int, default=1, metavar="N",
+                        help="average each point with the N - 1 before it (default 1: as logged)")
     parser.add_argument("--json", type=Path, help="also write the summary table as JSON")
     args = parser.parse_args(argv)
+    if args.smooth < 1:
+        raise SystemExit(f"--smooth {args.smooth}: expected a window of at least 1 point")
 
     runs = {}
     for spec in args.runs:
         label, sep, path = spec.partition("=")
         if not sep:
             raise SystemExit(f"{spec!r}: expected LABEL=RUN_DIR")
-        runs[label] = load_run(Path(path))
+        runs[label] = smooth(load_run(Path(path)), args.smooth)
 
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import EngFormatter
 
     fig, (ax_ret, ax_len) = plt.subplots(1, 2, figsize=(11, 4))
     for label, run in runs.items():
@@ -104,6 +127,7 @@ def main(argv: list[str] | None = None) -> None:
         ax_len.plot(run["env_steps"], run["length"], label=label)
     for ax, name in ((ax_ret, "mean episode return"), (ax_len, "mean episode length [steps]")):
         ax.set_xlabel("env steps")
+        ax.xaxis.set_major_formatter(EngFormatter(sep=""))  # 200k, 1.5M
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
     ax_len.axhline(next(iter(runs.values()))["max_length"], color="grey", ls=":", lw=1)

@@ -67,3 +67,14 @@ def test_tensorboard_run_and_png(tmp_path):
     png, table = tmp_path / "curves.png", tmp_path / "curves.json"
     plot_curves.main([str(png), f"PPO={run}", "--json", str(table)])
     assert png.stat().st_size > 0 and json.loads(table.read_text())["PPO"]["final_length"] == 49.0
+
+
+def test_smoothing_weights_points_by_their_episodes():
+    run = {"env_steps": [1, 2, 3], "return": [1.0, 4.0, 10.0], "length": [10.0, 40.0, 60.0],
+           "episodes": [1.0, 3.0, 0.5], "wall_s": None, "max_length": 50}
+    smoothed = plot_curves.smooth(run, 2)
+    assert smoothed["return"] == [1.0, (1.0 + 12.0) / 4, (12.0 + 5.0) / 3.5]
+    assert smoothed["length"][1] == (10.0 + 120.0) / 4 and run["length"][1] == 40.0  # the input is kept
+    assert plot_curves.summarize(run)["full_length_env_steps"] == 3  # one short-weighted spike
+    assert plot_curves.summarize(smoothed)["full_length_env_steps"] is None  # (120 + 30) / 3.5 < 47.5
+    assert plot_curves.smooth(run, 1) is run
