@@ -7,7 +7,7 @@ num_envs: 4
 steps: 500
 seed: 0
 device: auto
-video: null           # an .mp4 path: render env 0 offscreen
+video: null           # render env 0 offscreen: an .mp4 path, or a folder (no suffix) for PNG frames
 sampling: start       # motion commands: start | uniform | adaptive | null (the run's own)
 defaults:
   - _self_

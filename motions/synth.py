@@ -80,7 +80,10 @@ def _foot_trajectories(
     walk_s = t[-1] - 2 * STAND_S
     num_steps = int(walk_s // step_time)
     if num_steps < 2:
-        raise ValueError(f"synthesize_walk: duration leaves {walk_s:.2f} s to walk, need two steps of {step_time} s")
+        raise ValueError(
+            f"synthesize_walk: duration {t[-1]:.2f} s leaves {walk_s:.2f} s to walk between the {STAND_S} s stands; "
+            f"expected a duration of at least {2 * STAND_S + 2 * step_time:.2f} s (two steps of {step_time} s)"
+        )
     step_length = speed * step_time
     # Footfalls: the landing x of each step, with a little seeded variety in length and width.
     landing_x = step_length * (np.arange(1, num_steps + 1) + rng.uniform(-0.1, 0.1, num_steps))

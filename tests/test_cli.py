@@ -64,10 +64,55 @@ def test_train_writes_run_folder_and_resume_continues(tmp_path):
     assert again == run
     assert (run / "model_3.pt").is_file()
 
+    (run.parent / "9999-12-31_00-00-00-deadbeef").mkdir()  # newer, but never saved (e.g. killed at once)
+    assert run_train(tmp_path, "iterations=1", "resume=true", "env.num_envs=8", "agent.num_steps_per_env=8") == run
 
-def test_time_limit_stops_training_early_with_checkpoint_and_export(tmp_path):
+
+def test_bad_term_and_agent_values_fail_without_a_run_folder(tmp_path):
+    with pytest.raises(ConfigError, match="'rewards.upright' is a RewardTermCfg: set one of its fields"):
+        run_train(tmp_path, "+env.rewards.upright=1")
+    with pytest.raises(ConfigError, match="unexpected keyword argument 'learning_rat'"):
+        run_train(tmp_path, "+agent.algorithm.learning_rat=3e-4", "env.num_envs=4")
+    with pytest.raises(ConfigError, match="motion_file='missing.npz': no such file"):
+        run_train(tmp_path, "task=Tracking-Flat-G1", "env.num_envs=2", "+env.motion_file=missing.npz")
+    assert not any(tmp_path.rglob("config.yaml"))  # nothing was trained: no run folder is left
+
+
+def test_term_set_to_null_is_removed_and_recorded(tmp_path):
+    run = run_train(tmp_path, "iterations=1", "env.num_envs=4", "agent.num_steps_per_env=4", "export_onnx=false",
+                    "+env.rewards.upright=null")
+    assert yaml.safe_load((run / "env_config.yaml").read_text())["rewards"]["upright"] is None
+    resolved = yaml.safe_load((run / "config.yaml").read_text())
+    assert resolved["env_overrides"]["rewards.upright"] is None  # eval and play rebuild the same env
+    assert "episode_length_s" not in resolved["env_overrides"]  # train.yaml's null: the task's own value
+    from locomimic.cli.common import load_run
+
+    env, _, _ = load_run(run, device="cpu", num_envs=2)
+    assert "upright" not in env.reward_manager.term_names
+
+
+@pytest.mark.parametrize("command", ["eval", "export", "play"])
+def test_run_dir_is_required(command):
+    from locomimic.cli.common import run_dir_arg
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+        cfg = compose(config_name=command)
+    with pytest.raises(ConfigError, match="run_dir=...: required"):
+        run_dir_arg(cfg)
+
+
+def test_video_path_is_checked():
+    from locomimic.envs.render import EnvRenderer
+
+    assert EnvRenderer.check_path("out.mp4").suffix == ".mp4" and EnvRenderer.check_path("frames").suffix == ""
+    with pytest.raises(ValueError, match="video='out.gif': expected an .mp4 file"):
+        EnvRenderer.check_path("out.gif")
+
+
+def test_time_limit_stops_training_early_with_checkpoint_and_export(tmp_path, capsys):
     run = run_train(tmp_path, "iterations=500", "time_limit_min=0.0001", "env.num_envs=4", "agent.num_steps_per_env=4")
     assert sorted(p.name for p in run.glob("model_*.pt")) == ["model_1.pt"]
+    assert "time limit of 0.0001 min reached at iteration 1" in capsys.readouterr().out
     assert (run / "policy.onnx").is_file()
     with pytest.raises(ConfigError, match="time_limit_min"):
         run_train(tmp_path / "bad", "iterations=1", "time_limit_min=0")

@@ -228,7 +228,8 @@ def main(argv: list[str] | None = None) -> None:
         args.device = resolve_device(args.device)
         result = BENCHES[args.bench](args)
     except (ConfigError, KeyError, ValueError) as e:
-        print(f"locomimic-bench: error: {e}", file=sys.stderr)
+        message = e.args[0] if isinstance(e, KeyError) and e.args else e  # a KeyError's str() adds quotes
+        print(f"locomimic-bench: error: {message}", file=sys.stderr)
         sys.exit(2)
     if str(args.device).startswith("cuda"):
         import torch

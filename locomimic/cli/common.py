@@ -48,6 +48,12 @@ def _set_path(obj: Any, path: list[str], value: Any, full: str) -> None:
         if head not in obj:
             raise ConfigError(f"env config: {full!r}: no key {head!r} (keys: {sorted(obj)})")
         if not rest:
+            current = obj[head]
+            if dataclasses.is_dataclass(current) and value is not None and not dataclasses.is_dataclass(value):
+                raise ConfigError(
+                    f"env config: {full!r} is a {type(current).__name__}: set one of its fields "
+                    f"({full}.<field>, fields: {[f.name for f in dataclasses.fields(current)]}) or null to remove it"
+                )
             obj[head] = value
         else:
             _set_path(obj[head], rest, value, full)
@@ -71,10 +77,13 @@ def _set_path(obj: Any, path: list[str], value: Any, full: str) -> None:
     raise ConfigError(f"env config: {full!r}: cannot descend into {type(obj).__name__} at {head!r}")
 
 
+_NULLABLE_DEFAULTS = ("num_envs", "episode_length_s")
+
+
 def apply_env_overrides(env_cfg: Any, overrides: dict[str, Any]) -> Any:
     """Apply ``{"rewards.alive.weight": 2.0, "num_envs": 64}`` to an env config dataclass."""
     for key, value in overrides.items():
-        if value is None:
+        if value is None and key in _NULLABLE_DEFAULTS:  # train.yaml's null: the task's own value
             continue
         if key == "num_envs":
             if not isinstance(value, int) or value < 1:
@@ -117,7 +126,7 @@ def resolve_run_config(cfg: DictConfig, cli_overrides: list[str], agent_choice: 
     resolved = OmegaConf.to_container(cfg, resolve=True)
     resolved["agent"] = agent
     resolved["agent_choice"] = agent_choice or runner
-    resolved["env_overrides"] = {k: v for k, v in env_over.items() if v is not None}
+    resolved["env_overrides"] = {k: v for k, v in env_over.items() if v is not None or k not in _NULLABLE_DEFAULTS}
     return resolved, env_cfg
 
 
@@ -148,8 +157,11 @@ def new_run_dir(resolved: dict, kind: str) -> Path:
 
 def latest_run_dir(runs_root: str | Path, task: str, agent: str) -> Path | None:
     """The newest run folder of ``task`` trained with ``agent`` (the ``agent=`` choice: sac and meansac apart)."""
+    from locomimic.rl import latest_checkpoint
+
     root = Path(runs_root) / task / agent
     runs = sorted(p for p in root.glob("*") if p.is_dir()) if root.is_dir() else []
+    runs = [p for p in runs if latest_checkpoint(p) is not None] or runs  # skip runs that never saved
     return runs[-1] if runs else None
 
 
@@ -167,7 +179,19 @@ def make_runner(env, agent_cfg: dict, log_dir, device: str, logger_cfg: dict):
         if logger_cfg.get("mode"):
             os.environ["WANDB_MODE"] = str(logger_cfg["mode"])
     cfg = {k: v for k, v in agent_cfg.items() if k != "runner"}
-    return module.make_runner(env, cfg, log_dir=log_dir, device=device, logger_backend=backend)
+    try:
+        return module.make_runner(env, cfg, log_dir=log_dir, device=device, logger_backend=backend)
+    except TypeError as e:  # a misspelled +agent.<key>: the class it reached refuses it
+        if "unexpected keyword argument" not in str(e):
+            raise
+        raise ConfigError(f"agent config ({runner}): {e}; check the agent.* overrides") from None
+
+
+def run_dir_arg(cfg) -> Path:
+    """The ``run_dir=`` given to eval, export or play (required)."""
+    if OmegaConf.is_missing(cfg, "run_dir"):
+        raise ConfigError("run_dir=...: required, a run folder of locomimic-train (runs/<task>/<agent>/<time>-<hash>)")
+    return Path(cfg.run_dir)
 
 
 def read_run_config(run_dir: str | Path) -> dict:

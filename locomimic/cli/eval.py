@@ -161,11 +161,11 @@ def format_report(result: dict[str, Any]) -> str:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="eval", version_base=None)
 def _main(cfg: DictConfig) -> None:
-    from locomimic.cli.common import ConfigError, load_run, read_run_config
+    from locomimic.cli.common import ConfigError, load_run, read_run_config, run_dir_arg
     from locomimic.registry import get_task
 
-    run_dir = Path(cfg.run_dir)
     try:
+        run_dir = run_dir_arg(cfg)
         task = read_run_config(run_dir)["task"]
         over = eval_env_overrides(get_task(task).env_cfg(), bool(cfg.pushes), cfg.sampling)
         env, runner, resolved = load_run(run_dir, device=cfg.device, num_envs=cfg.num_envs,

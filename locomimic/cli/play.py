@@ -29,22 +29,30 @@ def rollout(env, runner, steps: int, video: str | None = None) -> dict[str, floa
         if renderer is not None:
             frames.append(renderer.render(world=0))
     if renderer is not None:
-        renderer.write(frames, video, fps=round(1.0 / env.step_dt))
+        print(f"wrote {renderer.write(frames, video, fps=round(1.0 / env.step_dt))}")
     return stats.pop()
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="play", version_base=None)
 def _main(cfg: DictConfig) -> None:
-    from locomimic.cli.common import ConfigError, load_run, read_run_config
+    from locomimic.cli.common import ConfigError, load_run, read_run_config, run_dir_arg
     from locomimic.cli.eval import eval_env_overrides
     from locomimic.registry import get_task
 
     try:
-        task = cfg.task or read_run_config(cfg.run_dir)["task"]
+        run_dir = run_dir_arg(cfg)
+        if cfg.video:
+            from locomimic.envs.render import EnvRenderer
+
+            try:
+                EnvRenderer.check_path(cfg.video)
+            except ValueError as e:
+                raise ConfigError(str(e)) from None
+        task = cfg.task or read_run_config(run_dir)["task"]
         # motion commands start where asked, over the run's own mode (e.g. SAC's uniform sampling)
         over = eval_env_overrides(get_task(task).env_cfg(), pushes=True, sampling=cfg.sampling)
         env, runner, _ = load_run(
-            cfg.run_dir, device=cfg.device, num_envs=cfg.num_envs, checkpoint=cfg.checkpoint, task=task,
+            run_dir, device=cfg.device, num_envs=cfg.num_envs, checkpoint=cfg.checkpoint, task=task,
             env_overrides=over,
         )
     except (ConfigError, KeyError) as e:

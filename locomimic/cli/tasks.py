@@ -6,10 +6,14 @@ from __future__ import annotations
 def main() -> None:
     from locomimic.registry import get_task, list_tasks
 
-    for name in list_tasks():
+    names = list_tasks()
+    width = max(map(len, names), default=0) + 2
+    for name in names:
         spec = get_task(name)
-        agents = ", ".join(sorted(spec.agents)) or "-"
-        print(f"{name:<32} agents: {agents:<24} {spec.description}")
+        tuned = ", ".join(sorted(set(spec.agents) | set(spec.agent_env))) or "-"
+        print(f"{name:<{width}} tuned for: {tuned:<28} {spec.description}")
+    print("Every task trains with agent=ppo | sac | meansac | tdmpc2; 'tuned for' lists the agents the task "
+          "sets defaults for.")
 
 
 if __name__ == "__main__":

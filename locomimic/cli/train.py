@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -33,6 +34,8 @@ def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = 
         raise ConfigError(f"time_limit_min={limit!r}: expected a positive number of minutes or null")
     try:
         device = distributed.rank_device(resolve_device(cfg.device))
+    except ConfigError:
+        raise
     except ValueError as e:
         raise ConfigError(f"device={cfg.device!r}: {e}") from None
     with distributed.process_group(device) as device:
@@ -44,12 +47,19 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str) -> Path | None
 
     from locomimic.cli.common import ConfigError, latest_run_dir, make_runner, new_run_dir
     from locomimic.envs import ManagerBasedRlEnv
+    from locomimic.motions.formats import MotionFormatError
     from locomimic.rl import distributed
 
     main = distributed.is_main_process()
     agent = resolved["agent_choice"]
     checkpoint = None
     run_dir = None
+    env_cfg.seed = distributed.rank_seed(int(cfg.seed))
+    torch.manual_seed(env_cfg.seed)
+    try:  # before the run folder: a bad env config (e.g. a missing motion file) leaves no empty run behind
+        env = ManagerBasedRlEnv(env_cfg, device=device)
+    except MotionFormatError as e:
+        raise ConfigError(str(e)) from None
     if cfg.resume:  # every rank loads the checkpoint (optimizer state too), so it must be visible to all
         run_dir = Path(cfg.run_dir) if cfg.run_dir else latest_run_dir(cfg.runs_root, cfg.task, agent)
         if run_dir is None or not run_dir.is_dir():
@@ -68,16 +78,22 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str) -> Path | None
     if main:
         ranks = f" x {distributed.world_size()} ranks" if distributed.is_distributed() else ""
         print(f"[locomimic] task {cfg.task} | agent {agent} | device {device}{ranks} | run {run_dir}", flush=True)
-    env_cfg.seed = distributed.rank_seed(int(cfg.seed))
-    torch.manual_seed(env_cfg.seed)
-    env = ManagerBasedRlEnv(env_cfg, device=device)
-    runner = make_runner(env, resolved["agent"], run_dir if main else None, device, resolved["logger"])
+    try:
+        runner = make_runner(env, resolved["agent"], run_dir if main else None, device, resolved["logger"])
+    except ConfigError:
+        if checkpoint is None and run_dir is not None:  # a new run that never started: nothing to keep
+            shutil.rmtree(run_dir)
+        raise
     if checkpoint is not None:
         runner.load(checkpoint)
         if main:
             print(f"[locomimic] resumed from {checkpoint} at iteration {runner.current_iteration}", flush=True)
     deadline = None if cfg.time_limit_min is None else time.monotonic() + 60.0 * float(cfg.time_limit_min)
+    start = runner.current_iteration
     runner.learn(int(cfg.iterations), deadline=deadline)
+    if main and runner.current_iteration < start + int(cfg.iterations):
+        print(f"[locomimic] time limit of {cfg.time_limit_min} min reached at iteration {runner.current_iteration}",
+              flush=True)
     if cfg.export_onnx and main:
         path = run_dir / "policy.onnx"
         runner.export_onnx(path)  # every runner checks onnxruntime against torch (1e-5)

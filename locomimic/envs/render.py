@@ -33,8 +33,16 @@ class EnvRenderer:
         return self.renderer.render().copy()
 
     @staticmethod
-    def write(frames: list[np.ndarray], path: str | Path, fps: int = 50) -> Path:
+    def check_path(path: str | Path) -> Path:
+        """``path`` if :meth:`write` can write it: an ``.mp4`` file, or a folder (no suffix) of PNG frames."""
         path = Path(path)
+        if path.suffix not in ("", ".mp4"):
+            raise ValueError(f"video={str(path)!r}: expected an .mp4 file, or a folder without suffix for PNG frames")
+        return path
+
+    @staticmethod
+    def write(frames: list[np.ndarray], path: str | Path, fps: int = 50) -> Path:
+        path = EnvRenderer.check_path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         import imageio.v2 as imageio
 
