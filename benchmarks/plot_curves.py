@@ -3,14 +3,14 @@
     python benchmarks/plot_curves.py docs/img/sac_vs_meansac_g1.png SAC=RUN_DIR MeanSAC=RUN_DIR \
         [--title "..."] [--smooth 20] [--json curves.json]
 
-``RUN_DIR`` is a run folder of ``locomimic-train`` (``config.yaml`` and ``env_config.yaml`` beside
-the logs). Off-policy runners (SAC, MeanSAC, TD-MPC2) write ``metrics.jsonl`` (one env step per env
-per iteration); PPO runs are read from rsl-rl's TensorBoard events (``num_steps_per_env`` steps per
-iteration), which also carry wall-clock. The table printed (and written with ``--json``) gives, per
-run, the last return and episode length and the first env step (and second of wall-clock, where
-logged) at which the mean episode length reached 95 % of the episode limit. ``--smooth N`` averages
-each point with the ``N - 1`` before it, weighted by the episodes each one ended (off-policy runs
-log the episodes of every iteration, few at a handful of envs); the table reads the smoothed curves.
+``RUN_DIR`` is a run folder of ``locomimic-train``: its ``metrics.jsonl`` (one row per logged
+iteration: the mean return and length of the episodes that ended in it, seconds since the start of
+training), ``config.yaml`` (env steps per iteration: PPO's ``num_steps_per_env``, SAC's
+``num_steps_per_iteration``, one for TD-MPC2) and ``env_config.yaml``. The table printed (and
+written with ``--json``) gives, per run, the last return and episode length and the first env step
+and second at which the mean episode length reached 95 % of the episode limit. ``--smooth N``
+averages each point with the ``N - 1`` before it, weighted by the episodes each one ended (few end
+in one iteration at a handful of envs); the table reads the smoothed curves.
 """
 
 from __future__ import annotations
@@ -39,33 +39,18 @@ def load_run(run_dir: Path) -> dict:
     num_envs = int(env["scene"]["num_envs"])
     max_length = math.ceil(env["episode_length_s"] / (env["sim"]["timestep"] * env["decimation"]))  # as the env
     jsonl = run_dir / "metrics.jsonl"
-    if jsonl.is_file():  # locomimic's logger: one row per logged iteration
-        rows = [json.loads(line) for line in jsonl.read_text().splitlines() if line.strip()]
-        rows = [r for r in rows if "episode/return" in r]
-        steps_per_it = num_envs * int(cfg["agent"].get("num_steps_per_iteration", 1))  # SAC's; TD-MPC2 steps once
-        return {
-            "env_steps": [r["iteration"] * steps_per_it for r in rows],
-            "return": [r["episode/return"] for r in rows],
-            "length": [r["episode/length"] for r in rows],
-            "episodes": [r.get("episode/count", 1.0) for r in rows],
-            "wall_s": None,
-            "max_length": max_length,
-        }
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
-    events = EventAccumulator(str(run_dir), size_guidance={"scalars": 0})
-    events.Reload()
-    if "Train/mean_reward" not in events.Tags()["scalars"]:
-        raise SystemExit(f"{run_dir}: no metrics.jsonl and no 'Train/mean_reward' in TensorBoard events")
-    rewards, lengths = events.Scalars("Train/mean_reward"), events.Scalars("Train/mean_episode_length")
-    steps_per_it = num_envs * int(cfg["agent"]["num_steps_per_env"])
-    start = events.FirstEventTimestamp()
+    if not jsonl.is_file():
+        raise SystemExit(f"{run_dir}: no metrics.jsonl (expected a locomimic-train run folder)")
+    rows = [json.loads(line) for line in jsonl.read_text().splitlines() if line.strip()]
+    rows = [r for r in rows if "episode/return" in r]  # iterations in which some episode ended
+    agent = cfg["agent"]
+    steps_per_it = num_envs * int(agent.get("num_steps_per_env") or agent.get("num_steps_per_iteration") or 1)
     return {
-        "env_steps": [(e.step + 1) * steps_per_it for e in rewards],
-        "return": [e.value for e in rewards],
-        "length": [e.value for e in lengths],
-        "episodes": [1.0] * len(rewards),  # rsl-rl's are already means over its last 100 episodes
-        "wall_s": [e.wall_time - start for e in lengths],
+        "env_steps": [r["iteration"] * steps_per_it for r in rows],
+        "return": [r["episode/return"] for r in rows],
+        "length": [r["episode/length"] for r in rows],
+        "episodes": [r.get("episode/count", 1.0) for r in rows],
+        "wall_s": [r["time_s"] for r in rows] if all("time_s" in r for r in rows) else None,
         "max_length": max_length,
     }
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -59,13 +60,55 @@ def test_train_writes_run_folder_and_resume_continues(tmp_path):
     env_cfg = yaml.safe_load((run / "env_config.yaml").read_text())
     assert env_cfg["rewards"]["alive"]["weight"] == 0.5
     assert (run / "model_2.pt").is_file() and (run / "policy.onnx").is_file()
+    rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+    assert [r["iteration"] for r in rows] == [1, 2] and all("time_s" in r and "loss/value" in r for r in rows)
 
     again = run_train(tmp_path, "iterations=1", "resume=true", "env.num_envs=8", "agent.num_steps_per_env=8")
     assert again == run
     assert (run / "model_3.pt").is_file()
 
     (run.parent / "9999-12-31_00-00-00-deadbeef").mkdir()  # newer, but never saved (e.g. killed at once)
-    assert run_train(tmp_path, "iterations=1", "resume=true", "env.num_envs=8", "agent.num_steps_per_env=8") == run
+    assert run_train(tmp_path, "iterations=1", "resume=true") == run  # the run's own settings, not the defaults
+    assert sorted(p.name for p in run.glob("config*.yaml")) == ["config.yaml"]  # nothing changed
+    from locomimic.cli.common import load_run
+
+    env, runner, _ = load_run(run, device="cpu")
+    assert env.num_envs == 8 and runner.cfg["num_steps_per_env"] == 8 and runner.current_iteration == 4
+
+    run_train(tmp_path, "iterations=1", "resume=true", "agent.algorithm.learning_rate=3e-4")
+    assert yaml.safe_load((run / "config.yaml").read_text())["agent"]["algorithm"]["learning_rate"] == 3e-4
+    before = yaml.safe_load((run / "config_until_4.yaml").read_text())  # the settings until then are kept
+    assert before["agent"]["algorithm"]["learning_rate"] == 1e-3 and before["env_overrides"]["num_envs"] == 8
+    with pytest.raises(ConfigError, match="trained with agent=ppo, not sac"):
+        run_train(tmp_path, "iterations=1", "resume=true", f"run_dir={run}", "agent=sac")
+
+
+def test_interrupted_run_keeps_its_iterations(tmp_path, monkeypatch):
+    from locomimic.agents.ppo import PpoRunner as Runner
+
+    learn = Runner.learn
+
+    def interrupted(self, num_iterations, **kw):  # Ctrl-C after two of the iterations
+        learn(self, 2, **kw)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Runner, "learn", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_train(tmp_path, "iterations=100", "env.num_envs=4", "agent.num_steps_per_env=4")
+    run = next((tmp_path / "Cartpole" / "ppo").iterdir())
+    assert (run / "model_2.pt").is_file()  # saved on the way out (save_interval is 50)
+
+
+def test_damaged_checkpoint_is_named_with_the_others(tmp_path):
+    run = run_train(tmp_path, "iterations=2", "env.num_envs=4", "agent.num_steps_per_env=4", "agent.save_interval=1",
+                    "export_onnx=false")
+    (run / "model_2.pt").write_bytes(b"truncated")
+    with pytest.raises(ConfigError, match=r"model_2.pt could not be read.*other checkpoints .*\['model_1.pt'\]"):
+        run_train(tmp_path, "iterations=1", "resume=true")
+    from locomimic.cli.common import load_run
+
+    _, runner, _ = load_run(run, device="cpu", checkpoint="model_1.pt")  # a file name is looked up in the run
+    assert runner.current_iteration == 1
 
 
 def test_bad_term_and_agent_values_fail_without_a_run_folder(tmp_path):
@@ -199,3 +242,18 @@ def test_task_env_defaults_per_agent(agent, extra, expected):
     assert env_cfg.commands["motion"].sampling_mode == expected
     if agent != "ppo":  # recorded with the run, so eval and play rebuild the same env
         assert resolved["env_overrides"]["commands.motion.sampling_mode"] == expected
+
+
+def test_tdmpc2_run_evaluates_with_its_policy_prior_on_request(tmp_path):
+    small = ["agent.latent_dim=16", "agent.enc_dim=16", "agent.mlp_dim=16", "agent.num_bins=11", "agent.batch_size=8",
+             "agent.seed_iterations=1", "agent.num_samples=8", "agent.num_pi_trajs=2", "agent.num_elites=2",
+             "agent.explore_envs=1", "agent.horizon=2", "agent.mppi_iterations=1"]
+    run = run_train(tmp_path, "agent=tdmpc2", "iterations=2", "env.num_envs=2", "export_onnx=false", *small)
+    from locomimic.cli.common import load_run
+
+    _, runner, _ = load_run(run, device="cpu", num_envs=2, plan=False)
+    assert runner.cfg.plan is False and runner.current_iteration == 2
+    assert load_run(run, device="cpu", num_envs=2)[1].cfg.plan is True  # as trained
+    ppo = run_train(tmp_path, "iterations=1", "env.num_envs=2", "agent.num_steps_per_env=2", "export_onnx=false")
+    with pytest.raises(ConfigError, match="only TD-MPC2 runs plan"):
+        load_run(ppo, device="cpu", plan=False)

@@ -23,6 +23,14 @@ def test_quick_config_and_overrides():
     assert cfg.ppo.iterations == 1 and cfg.demos.num_envs == 8 and cfg.bc.hidden_dims == [96, 96]
     with pytest.raises(Exception, match="no_such_key"):
         load_config("passive_walker", overrides=["ppo.no_such_key=1"])
+    with pytest.raises(ValueError, match="ppo.iterations expects a int .*got 'abc'"):
+        load_config("passive_walker", overrides=["ppo.iterations=abc"])  # before any stage runs
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="needs a machine without CUDA")
+def test_cuda_device_without_cuda_fails_before_the_run_folder(tmp_path, capsys):
+    assert main(["passive_walker", "--set", "device=cuda", f"runs_root={tmp_path}"]) == 2
+    assert "CUDA is not available" in capsys.readouterr().err and not any(tmp_path.iterdir())
 
 
 def test_quick_pipeline_writes_its_artefacts(tmp_path):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import time
 from pathlib import Path
 
 import yaml
@@ -49,20 +48,15 @@ def test_episode_limit_is_the_envs(tmp_path):
     assert plot_curves.load_run(run)["max_length"] == 51  # ceil(1.01 / 0.02), as ManagerBasedRlEnv rounds
 
 
-def test_tensorboard_run_and_png(tmp_path):
-    from torch.utils.tensorboard import SummaryWriter
-
+def test_ppo_run_and_png(tmp_path):
     run = _run_dir(tmp_path, "ppo", {"runner": "ppo", "num_steps_per_env": 24})
-    writer = SummaryWriter(log_dir=str(run))  # its first event (the file header) is the run's start
-    start = time.time()
-    for it, length in enumerate((10.0, 30.0, 49.0)):
-        writer.add_scalar("Train/mean_reward", it * 2.0, it, walltime=start + 60 * it)
-        writer.add_scalar("Train/mean_episode_length", length, it, walltime=start + 60 * it)
-    writer.close()
+    rows = [{"iteration": it + 1, "time_s": 60.0 * it, "episode/count": 3.0, "episode/return": it * 2.0,
+             "episode/length": length} for it, length in enumerate((10.0, 30.0, 49.0))]
+    (run / "metrics.jsonl").write_text("\n".join(json.dumps(r) for r in rows))
     curve = plot_curves.load_run(run)
     assert curve["env_steps"] == [96, 192, 288] and curve["length"] == [10.0, 30.0, 49.0]
     summary = plot_curves.summarize(curve)
-    assert summary["full_length_env_steps"] == 288 and abs(summary["full_length_wall_s"] - 120) < 5
+    assert summary["full_length_env_steps"] == 288 and summary["full_length_wall_s"] == 120.0
 
     png, table = tmp_path / "curves.png", tmp_path / "curves.json"
     plot_curves.main([str(png), f"PPO={run}", "--json", str(table)])

@@ -14,7 +14,7 @@ from tensordict import TensorDict
 
 from locomimic.envs import ManagerBasedRlEnv, RslRlVecEnv
 from locomimic.export import export_policy
-from locomimic.rl import EpisodeStats, distributed, load_checkpoint, save_checkpoint
+from locomimic.rl import EpisodeStats, MetricLogger, distributed, load_checkpoint, save_checkpoint
 
 
 def _writer_cfg(backend: str, project: str) -> str | dict:
@@ -58,6 +58,8 @@ class PpoRunner(OnPolicyRunner):
         self.logger.init_logging_writer()
         self.stats = EpisodeStats(env.num_envs, env.device)
         self.log_dir = Path(log_dir) if log_dir else None
+        # metrics.jsonl as every locomimic runner writes it (rsl-rl's TensorBoard means run over 100 episodes)
+        self.metrics = MetricLogger(self.log_dir, backend="none")
         self._started: float | None = None  # wall-clock start of training in this process (progress line)
 
     def _configure_multi_gpu(self) -> None:
@@ -122,6 +124,7 @@ class PpoRunner(OnPolicyRunner):
                 self.last_metrics = {**metrics, **{f"loss/{k}": v for k, v in loss_dict.items()}}
                 if distributed.is_main_process():
                     self._progress(it, start + num_iterations, metrics, collect_time, learn_time)
+                    self.metrics.log(self.last_metrics, it + 1)
             if self.log_dir is not None and (it + 1) % self.cfg["save_interval"] == 0:
                 self.save(self.log_dir / f"model_{it + 1}.pt")
         if self.log_dir is not None:

@@ -21,11 +21,12 @@ def make_runner(
     log_dir: str | Path | None,
     device: str | torch.device,
     logger_backend: Literal["tensorboard", "wandb", "none"] = "tensorboard",
+    project: str = "locomimic",
 ) -> SacRunner:
     """A :class:`SacRunner` for ``env``; a dict ``cfg`` is validated by :meth:`SacCfg.from_dict`."""
     if not isinstance(cfg, SacCfg):
         cfg = SacCfg.from_dict(dict(cfg))
-    return SacRunner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend)
+    return SacRunner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
 
 __all__ = ["SacCfg", "SacRunner", "make_runner", "mean_sac_cfg"]

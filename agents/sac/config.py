@@ -112,9 +112,7 @@ class SacCfg(DictConfigMixin):
             "save_interval >= 1": self.save_interval >= 1,
             "max_grad_norm is None or > 0": self.max_grad_norm is None or self.max_grad_norm > 0,
         }
-        failed = [name for name, ok in checks.items() if not ok]
-        if failed:
-            raise ValueError(f"SacCfg: invalid values, expected {', '.join(failed)}")
+        self._check(checks)
 
 
 def mean_sac_cfg(**overrides: Any) -> SacCfg:

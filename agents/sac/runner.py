@@ -43,6 +43,7 @@ class SacRunner:
         log_dir: str | Path | None = None,
         device: str | torch.device = "cpu",
         logger_backend: Literal["tensorboard", "wandb", "none"] = "tensorboard",
+        project: str = "locomimic",
     ):
         self.env = env
         self.cfg = cfg
@@ -69,7 +70,7 @@ class SacRunner:
         self._warmup_steps = max(1, min(cfg.learning_starts * cfg.num_steps_per_iteration, cfg.buffer_capacity_per_env))
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
         self.collector = Collector(env)
-        self.logger = MetricLogger(self.log_dir, backend=logger_backend, config=cfg.to_dict())
+        self.logger = MetricLogger(self.log_dir, backend=logger_backend, config=cfg.to_dict(), project=project)
         self.current_iteration = 0
         if distributed.is_main_process():
             print(

@@ -22,9 +22,10 @@ def make_runner(
     log_dir: str | Path | None = None,
     device: str | torch.device = "cpu",
     logger_backend: Literal["tensorboard", "wandb", "none"] = "tensorboard",
+    project: str = "locomimic",
 ) -> TdMpc2Runner:
     """A :class:`TdMpc2Runner` from a config object or a plain (YAML) dict (unknown keys fail)."""
-    return TdMpc2Runner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend)
+    return TdMpc2Runner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
 
 __all__ = ["TdMpc2Cfg", "TdMpc2Runner", "make_runner"]

@@ -148,6 +148,4 @@ class TdMpc2Cfg(DictConfigMixin):
             "log_interval >= 1": self.log_interval >= 1,
             "save_interval >= 1": self.save_interval >= 1,
         }
-        failed = [name for name, ok in checks.items() if not ok]
-        if failed:
-            raise ValueError(f"TdMpc2Cfg: invalid values, expected {', '.join(failed)}")
+        self._check(checks)

@@ -57,6 +57,7 @@ class TdMpc2Runner:
         log_dir: str | Path | None = None,
         device: str | torch.device = "cpu",
         logger_backend: Literal["tensorboard", "wandb", "none"] = "tensorboard",
+        project: str = "locomimic",
     ):
         self.cfg = cfg if isinstance(cfg, TdMpc2Cfg) else TdMpc2Cfg.from_dict(cfg)
         cfg = self.cfg
@@ -69,6 +70,7 @@ class TdMpc2Runner:
         self.device = torch.device(device)
         self.log_dir = Path(log_dir) if log_dir is not None and distributed.is_main_process() else None
         self.logger_backend = logger_backend
+        self.project = project
         self.num_envs, self.num_actions = env.num_envs, env.num_actions
         torch.manual_seed(distributed.rank_seed(cfg.seed))
         obs_dim = env.observation_dims[cfg.obs_group]
@@ -174,7 +176,7 @@ class TdMpc2Runner:
                 self.device,
             )
         if self._logger is None:
-            self._logger = MetricLogger(self.log_dir, backend=self.logger_backend, config=cfg.to_dict())
+            self._logger = MetricLogger(self.log_dir, backend=self.logger_backend, config=cfg.to_dict(), project=self.project)
         distributed.broadcast_module(self.model)
         distributed.broadcast_module(self.agent.q_scale)
         end = self.current_iteration + num_iterations

@@ -235,8 +235,12 @@ def main(argv: list[str] | None = None) -> None:
         import torch
 
         result["peak_gpu_memory_gb"] = torch.cuda.max_memory_allocated() / 2**30
-    record = {"bench": args.bench, "model": args.model, "num_envs": args.num_envs, **_environment(args.device), **result}
-    print(f"locomimic-bench {args.bench} | {args.model} | {args.num_envs} envs | {record['card']} ({record['device']})")
+    agent = {"sac": args.agent, "tdmpc2": "tdmpc2"}.get(args.bench)
+    record = {"bench": args.bench, "model": args.model, "num_envs": args.num_envs,
+              **({"agent": agent, "agent_overrides": args.agent_overrides} if agent else {}),
+              **_environment(args.device), **result}
+    what = f"{args.bench} ({agent})" if agent and agent != args.bench else args.bench
+    print(f"locomimic-bench {what} | {args.model} | {args.num_envs} envs | {record['card']} ({record['device']})")
     for key, value in result.items():
         if isinstance(value, dict):
             print(f"  {key:<32} median {value['median']:>14,.0f}   spread {value['min']:,.0f} - {value['max']:,.0f}")

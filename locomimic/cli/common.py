@@ -95,20 +95,39 @@ def apply_env_overrides(env_cfg: Any, overrides: dict[str, Any]) -> Any:
 
 
 # ---------------------------------------------------------------------- building
-def resolve_run_config(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = None) -> tuple[dict, Any]:
-    """Merge task defaults under the command line; returns (resolved dict, env config dataclass)."""
+_PER_INVOCATION = ("resume", "run_dir", "iterations", "time_limit_min", "device", "runs_root")
+"""Top-level settings of one ``locomimic-train`` call, not of the run (a resumed run takes them anew)."""
+
+
+def resolve_run_config(
+    cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = None, base: dict | None = None
+) -> tuple[dict, Any]:
+    """Merge task defaults under the command line; returns (resolved dict, env config dataclass).
+
+    ``base`` is the ``config.yaml`` of a run being resumed: its settings, agent and env overrides
+    stand in for the defaults, and the command line still wins.
+    """
+    parsed = parse_cli_overrides(cli_overrides)
+    if base is not None:
+        if "agent" in parsed and parsed["agent"] != base["agent_choice"]:
+            raise ConfigError(f"resume=true: the run was trained with agent={base['agent_choice']}, not {parsed['agent']}")
+        cfg = OmegaConf.merge(cfg, {k: v for k, v in base.items()
+                                    if k not in (*_PER_INVOCATION, "agent", "agent_choice", "env_overrides", "env")
+                                    and k not in parsed and k in cfg})
     try:
         spec = get_task(cfg.task)
     except KeyError as e:
         raise ConfigError(f"task={cfg.task!r}: {e.args[0]}") from None
-    parsed = parse_cli_overrides(cli_overrides)
-    agent = OmegaConf.to_container(cfg.agent, resolve=True)
-    runner = agent.get("runner")
-    task_agent = spec.agents.get(agent_choice) if agent_choice else None
-    if task_agent is None:
-        task_agent = spec.agents.get(runner)
-    if task_agent is not None:
-        agent = OmegaConf.to_container(OmegaConf.merge(agent, task_agent() if callable(task_agent) else task_agent))
+    if base is not None:
+        agent, choice = base["agent"], base["agent_choice"]
+    else:
+        agent = OmegaConf.to_container(cfg.agent, resolve=True)
+        choice = agent_choice or agent.get("runner")
+        task_agent = spec.agents.get(choice)
+        if task_agent is None:
+            task_agent = spec.agents.get(agent.get("runner"))
+        if task_agent is not None:
+            agent = OmegaConf.to_container(OmegaConf.merge(agent, task_agent() if callable(task_agent) else task_agent))
     for key, value in parsed.items():  # the command line wins over task defaults
         if key.startswith("agent."):
             node = OmegaConf.create(agent)
@@ -116,18 +135,39 @@ def resolve_run_config(cfg: DictConfig, cli_overrides: list[str], agent_choice: 
             agent = OmegaConf.to_container(node)
     env_cfg = spec.env_cfg()
     env_over = {k[len("env."):]: v for k, v in parsed.items() if k.startswith("env.")}
-    for key, value in _flatten(OmegaConf.to_container(cfg.env)).items():
-        env_over.setdefault(key, value)
-    for key, value in spec.agent_env.get(agent_choice or runner, {}).items():  # the task's, for this agent
-        if env_over.get(key) is None:
-            env_over[key] = value
+    if base is not None:
+        for key, value in base.get("env_overrides", {}).items():
+            env_over.setdefault(key, value)
+    else:
+        for key, value in _flatten(OmegaConf.to_container(cfg.env)).items():
+            env_over.setdefault(key, value)
+        for key, value in spec.agent_env.get(choice, {}).items():  # the task's, for this agent
+            if env_over.get(key) is None:
+                env_over[key] = value
     apply_env_overrides(env_cfg, env_over)
     env_cfg.seed = int(cfg.seed)
     resolved = OmegaConf.to_container(cfg, resolve=True)
+    del resolved["env"]  # in env_overrides, with the task's and the run's values
     resolved["agent"] = agent
-    resolved["agent_choice"] = agent_choice or runner
+    resolved["agent_choice"] = choice
     resolved["env_overrides"] = {k: v for k, v in env_over.items() if v is not None or k not in _NULLABLE_DEFAULTS}
     return resolved, env_cfg
+
+
+def changed_settings(before: dict, after: dict) -> list[str]:
+    """``"key: old -> new"`` for every setting of a run (not of one invocation) that differs."""
+    out = []
+
+    def walk(a: Any, b: Any, path: str) -> None:
+        if isinstance(a, dict) and isinstance(b, dict):
+            for k in sorted(set(a) | set(b), key=str):
+                walk(a.get(k), b.get(k), f"{path}.{k}" if path else str(k))
+        elif a != b:
+            out.append(f"{path}: {a!r} -> {b!r}")
+
+    walk({k: v for k, v in before.items() if k not in _PER_INVOCATION},
+         {k: v for k, v in after.items() if k not in _PER_INVOCATION}, "")
+    return out
 
 
 def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:
@@ -165,6 +205,21 @@ def latest_run_dir(runs_root: str | Path, task: str, agent: str) -> Path | None:
     return runs[-1] if runs else None
 
 
+def resume_target(cfg: DictConfig, agent_choice: str | None) -> tuple[Path, Path]:
+    """``(run folder, its last checkpoint)`` that ``resume=true`` continues: ``run_dir``, else the newest run
+    of the task and agent holding a checkpoint."""
+    from locomimic.rl import latest_checkpoint
+
+    agent = agent_choice or cfg.agent.runner
+    run_dir = Path(cfg.run_dir) if cfg.run_dir else latest_run_dir(cfg.runs_root, cfg.task, agent)
+    if run_dir is None or not run_dir.is_dir():
+        raise ConfigError(f"resume=true: no run of {cfg.task}/{agent} under {cfg.runs_root} (or run_dir)")
+    checkpoint = latest_checkpoint(run_dir)
+    if checkpoint is None:
+        raise ConfigError(f"resume=true: {run_dir} holds no model_<iteration>.pt checkpoint")
+    return run_dir, checkpoint
+
+
 def make_runner(env, agent_cfg: dict, log_dir, device: str, logger_cfg: dict):
     runner = agent_cfg.get("runner")
     try:
@@ -180,7 +235,8 @@ def make_runner(env, agent_cfg: dict, log_dir, device: str, logger_cfg: dict):
             os.environ["WANDB_MODE"] = str(logger_cfg["mode"])
     cfg = {k: v for k, v in agent_cfg.items() if k != "runner"}
     try:
-        return module.make_runner(env, cfg, log_dir=log_dir, device=device, logger_backend=backend)
+        return module.make_runner(env, cfg, log_dir=log_dir, device=device, logger_backend=backend,
+                                  project=str(logger_cfg.get("project") or "locomimic"))
     except TypeError as e:  # a misspelled +agent.<key>: the class it reached refuses it
         if "unexpected keyword argument" not in str(e):
             raise
@@ -203,8 +259,11 @@ def read_run_config(run_dir: str | Path) -> dict:
 
 
 def load_run(run_dir: str | Path, device: str = "auto", num_envs: int | None = None, checkpoint: str | None = None,
-             env_overrides: dict | None = None, task: str | None = None):
-    """Rebuild the env and runner of a finished run and load its checkpoint: ``(env, runner, resolved)``."""
+             env_overrides: dict | None = None, task: str | None = None, plan: bool | None = None):
+    """Rebuild the env and runner of a finished run and load its checkpoint: ``(env, runner, resolved)``.
+
+    ``plan`` (TD-MPC2 runs): False acts with the policy prior instead of MPPI; None as trained.
+    """
     from locomimic.envs import ManagerBasedRlEnv
     from locomimic.rl import latest_checkpoint
 
@@ -219,10 +278,38 @@ def load_run(run_dir: str | Path, device: str = "auto", num_envs: int | None = N
     apply_env_overrides(env_cfg, over)
     env_cfg.seed = int(resolved.get("seed", 0))
     device = resolve_device(device)
-    ckpt = Path(checkpoint) if checkpoint else latest_checkpoint(run_dir)
-    if ckpt is None or not ckpt.is_file():
-        raise ConfigError(f"run_dir={str(run_dir)!r}: no checkpoint model_<iteration>.pt found")
+    if checkpoint:
+        ckpt = Path(checkpoint)
+        if not ckpt.is_file() and (run_dir / ckpt).is_file():  # checkpoint=model_50.pt: inside the run folder
+            ckpt = run_dir / ckpt
+        if not ckpt.is_file():
+            raise ConfigError(f"checkpoint={checkpoint!r}: no such file (here or in {str(run_dir)!r})")
+    else:
+        ckpt = latest_checkpoint(run_dir)
+        if ckpt is None:
+            raise ConfigError(f"run_dir={str(run_dir)!r}: no checkpoint model_<iteration>.pt found")
+    agent = dict(resolved["agent"])
+    if plan is not None:
+        if agent.get("runner") != "tdmpc2":
+            raise ConfigError(f"plan={plan!r}: only TD-MPC2 runs plan (this run's runner: {agent.get('runner')!r})")
+        if not isinstance(plan, bool):
+            raise ConfigError(f"plan={plan!r}: expected true, false or null")
+        agent["plan"] = plan
     env = ManagerBasedRlEnv(env_cfg, device=device)
-    runner = make_runner(env, resolved["agent"], None, device, {"backend": "none"})
-    runner.load(ckpt)
+    runner = make_runner(env, agent, None, device, {"backend": "none"})
+    load_checkpoint_into(runner, ckpt)
     return env, runner, resolved
+
+
+def load_checkpoint_into(runner, checkpoint: Path) -> None:
+    """``runner.load(checkpoint)``; an unreadable file is a config error naming the run's other checkpoints."""
+    try:
+        runner.load(checkpoint)
+    except ValueError as e:
+        from locomimic.rl.checkpoint import checkpoints
+
+        others = [p.name for p in checkpoints(checkpoint.parent) if p != checkpoint]
+        raise ConfigError(
+            f"{e}; other checkpoints in {str(checkpoint.parent)!r}: {others or 'none'} (eval, export and play take "
+            f"checkpoint=<file>; move the damaged file away to resume from the one before)"
+        ) from None

@@ -169,7 +169,7 @@ def _main(cfg: DictConfig) -> None:
         task = read_run_config(run_dir)["task"]
         over = eval_env_overrides(get_task(task).env_cfg(), bool(cfg.pushes), cfg.sampling)
         env, runner, resolved = load_run(run_dir, device=cfg.device, num_envs=cfg.num_envs,
-                                         checkpoint=cfg.checkpoint, env_overrides=over)
+                                         checkpoint=cfg.checkpoint, env_overrides=over, plan=cfg.plan)
     except (ConfigError, KeyError) as e:
         print(f"locomimic-eval: error: {e}", file=sys.stderr)
         sys.exit(2)
@@ -177,7 +177,7 @@ def _main(cfg: DictConfig) -> None:
     result = {
         "task": resolved["task"], "run_dir": str(run_dir), "checkpoint": cfg.checkpoint,
         "iteration": int(getattr(runner, "current_iteration", 0)), "num_envs": env.num_envs, "seed": int(cfg.seed),
-        "noise": bool(cfg.noise), "pushes": bool(cfg.pushes), "sampling": cfg.sampling, **result,
+        "noise": bool(cfg.noise), "pushes": bool(cfg.pushes), "sampling": cfg.sampling, "plan": cfg.plan, **result,
     }
     print(format_report(result))
     out = Path(cfg.output) if cfg.output else run_dir / "eval.json"

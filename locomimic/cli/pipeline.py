@@ -23,7 +23,15 @@ def load_config(name: str, quick: bool = False, overrides: list[str] | None = No
     if quick:
         cfg = OmegaConf.merge(cfg, OmegaConf.load(CONF_DIR / "pipeline" / f"{name}_quick.yaml"))
     OmegaConf.set_struct(cfg, True)  # a typo in --set fails here, naming the key
-    return OmegaConf.merge(cfg, OmegaConf.from_dotlist(overrides or []))
+    merged = OmegaConf.merge(cfg, OmegaConf.from_dotlist(overrides or []))
+    for item in overrides or []:  # the YAML is untyped: check that a number stays a number, a flag a flag
+        key = item.partition("=")[0]
+        old, new = OmegaConf.select(cfg, key), OmegaConf.select(merged, key)
+        if isinstance(old, bool) != isinstance(new, bool) or (
+            isinstance(old, (int, float)) and not isinstance(new, (int, float))
+        ):
+            raise ValueError(f"--set {item}: {key} expects a {type(old).__name__} (default {old!r}), got {new!r}")
+    return merged
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -45,7 +53,16 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigKeyError as e:
         print(f"locomimic-pipeline: error: --set: {e}", file=sys.stderr)
         return 2
-    from locomimic.cli.common import new_run_dir
+    except ValueError as e:
+        print(f"locomimic-pipeline: error: {e}", file=sys.stderr)
+        return 2
+    from locomimic.cli.common import ConfigError, new_run_dir, resolve_device
+
+    try:
+        resolve_device(str(cfg.device))  # before the run folder: device=cuda on a CPU-only machine fails here
+    except ConfigError as e:
+        print(f"locomimic-pipeline: error: {e}", file=sys.stderr)
+        return 2
 
     resolved = {"runs_root": cfg.runs_root, "task": task, "pipeline": OmegaConf.to_container(cfg),
                 "compare": args.compare}

@@ -53,7 +53,7 @@ def _main(cfg: DictConfig) -> None:
         over = eval_env_overrides(get_task(task).env_cfg(), pushes=True, sampling=cfg.sampling)
         env, runner, _ = load_run(
             run_dir, device=cfg.device, num_envs=cfg.num_envs, checkpoint=cfg.checkpoint, task=task,
-            env_overrides=over,
+            env_overrides=over, plan=cfg.plan,
         )
     except (ConfigError, KeyError) as e:
         print(f"locomimic-play: error: {e}", file=sys.stderr)

@@ -14,7 +14,6 @@ from omegaconf import DictConfig
 
 from locomimic.cli.config_store import register_agent_configs
 from locomimic.conf import CONF_DIR
-from locomimic.rl import latest_checkpoint
 
 register_agent_configs()
 
@@ -22,13 +21,16 @@ register_agent_configs()
 def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = None) -> Path | None:
     """Resolve, validate, build and train; returns the run folder (``None`` on ranks other than 0).
 
-    Under ``torchrun`` every process trains its own env on ``cuda:LOCAL_RANK`` (or the CPU, over gloo)
-    with seed ``seed + rank``; only rank 0 writes the run folder, logs, checkpoints and exports.
+    ``resume=true`` continues a run with its own ``config.yaml`` under the new command line. Under
+    ``torchrun`` every process trains its own env on ``cuda:LOCAL_RANK`` (or the CPU, over gloo) with
+    seed ``seed + rank``; only rank 0 writes the run folder, logs, checkpoints and exports.
     """
-    from locomimic.cli.common import ConfigError, resolve_device, resolve_run_config
+    from locomimic.cli.common import ConfigError, read_run_config, resolve_device, resolve_run_config, resume_target
     from locomimic.rl import distributed
 
-    resolved, env_cfg = resolve_run_config(cfg, cli_overrides, agent_choice)
+    resume = resume_target(cfg, agent_choice) if cfg.resume else None
+    base = read_run_config(resume[0]) if resume else None
+    resolved, env_cfg = resolve_run_config(cfg, cli_overrides, agent_choice, base)
     limit = cfg.time_limit_min
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or limit <= 0):
         raise ConfigError(f"time_limit_min={limit!r}: expected a positive number of minutes or null")
@@ -39,58 +41,67 @@ def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = 
     except ValueError as e:
         raise ConfigError(f"device={cfg.device!r}: {e}") from None
     with distributed.process_group(device) as device:
-        return _train(cfg, resolved, env_cfg, device)
+        return _train(cfg, resolved, env_cfg, device, resume, base)
 
 
-def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str) -> Path | None:
+def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str, resume: tuple[Path, Path] | None,
+           base: dict | None) -> Path | None:
     import torch
 
-    from locomimic.cli.common import ConfigError, latest_run_dir, make_runner, new_run_dir
+    from locomimic.cli.common import ConfigError, changed_settings, load_checkpoint_into, make_runner, new_run_dir
     from locomimic.envs import ManagerBasedRlEnv
     from locomimic.motions.formats import MotionFormatError
     from locomimic.rl import distributed
+    from locomimic.utils.config import cfg_to_dict
 
     main = distributed.is_main_process()
     agent = resolved["agent_choice"]
-    checkpoint = None
-    run_dir = None
-    env_cfg.seed = distributed.rank_seed(int(cfg.seed))
+    env_cfg.seed = distributed.rank_seed(int(resolved["seed"]))
     torch.manual_seed(env_cfg.seed)
     try:  # before the run folder: a bad env config (e.g. a missing motion file) leaves no empty run behind
         env = ManagerBasedRlEnv(env_cfg, device=device)
     except MotionFormatError as e:
         raise ConfigError(str(e)) from None
-    if cfg.resume:  # every rank loads the checkpoint (optimizer state too), so it must be visible to all
-        run_dir = Path(cfg.run_dir) if cfg.run_dir else latest_run_dir(cfg.runs_root, cfg.task, agent)
-        if run_dir is None or not run_dir.is_dir():
-            raise ConfigError(f"resume=true: no run of {cfg.task}/{agent} under {cfg.runs_root} (or run_dir)")
-        checkpoint = latest_checkpoint(run_dir)
-        if checkpoint is None:
-            raise ConfigError(f"resume=true: {run_dir} holds no model_<iteration>.pt checkpoint")
-    elif main:
-        run_dir = new_run_dir(resolved, agent)
+    run_dir, checkpoint = resume if resume else (None, None)
+    changed = []
+    if main and resume:  # every rank loads the checkpoint (optimizer state too), so it must be visible to all
+        changed = changed_settings(base, resolved)
+        if changed:  # the run goes on with the new settings: config.yaml says so, the old one is kept
+            stamp = checkpoint.stem.split("_")[-1]
+            (run_dir / "config.yaml").rename(run_dir / f"config_until_{stamp}.yaml")
+            print(f"[locomimic] resuming with changed settings (the old ones: config_until_{stamp}.yaml): "
+                  + "; ".join(changed), flush=True)
+    if main and (not resume or changed):
+        run_dir = run_dir or new_run_dir(resolved, agent)
         with open(run_dir / "config.yaml", "w") as f:
             yaml.safe_dump(resolved, f, sort_keys=False)
-        from locomimic.utils.config import cfg_to_dict
-
         with open(run_dir / "env_config.yaml", "w") as f:
             yaml.safe_dump(cfg_to_dict(env_cfg), f, sort_keys=False)
     if main:
         ranks = f" x {distributed.world_size()} ranks" if distributed.is_distributed() else ""
-        print(f"[locomimic] task {cfg.task} | agent {agent} | device {device}{ranks} | run {run_dir}", flush=True)
+        print(f"[locomimic] task {resolved['task']} | agent {agent} | device {device}{ranks} | run {run_dir}", flush=True)
     try:
         runner = make_runner(env, resolved["agent"], run_dir if main else None, device, resolved["logger"])
     except ConfigError:
-        if checkpoint is None and run_dir is not None:  # a new run that never started: nothing to keep
+        if not resume and run_dir is not None:  # a new run that never started: nothing to keep
             shutil.rmtree(run_dir)
         raise
     if checkpoint is not None:
-        runner.load(checkpoint)
+        load_checkpoint_into(runner, checkpoint)
         if main:
             print(f"[locomimic] resumed from {checkpoint} at iteration {runner.current_iteration}", flush=True)
     deadline = None if cfg.time_limit_min is None else time.monotonic() + 60.0 * float(cfg.time_limit_min)
     start = runner.current_iteration
-    runner.learn(int(cfg.iterations), deadline=deadline)
+    try:
+        runner.learn(int(cfg.iterations), deadline=deadline)
+    except KeyboardInterrupt:  # Ctrl-C: keep the iterations done since the last periodic checkpoint
+        if main and runner.current_iteration > start:
+            path = run_dir / f"model_{runner.current_iteration}.pt"
+            if not path.exists():
+                runner.save(path)
+            print(f"\n[locomimic] interrupted at iteration {runner.current_iteration}, saved {path}; "
+                  f"continue with: locomimic-train resume=true run_dir={run_dir}", flush=True)
+        raise
     if main and runner.current_iteration < start + int(cfg.iterations):
         print(f"[locomimic] time limit of {cfg.time_limit_min} min reached at iteration {runner.current_iteration}",
               flush=True)
@@ -111,6 +122,8 @@ def _hydra_main(cfg: DictConfig) -> None:
     except ConfigError as e:
         print(f"locomimic-train: error: {e}", file=sys.stderr)
         sys.exit(2)
+    except KeyboardInterrupt:
+        sys.exit(130)
 
 
 def main() -> None:

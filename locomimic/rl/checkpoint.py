@@ -39,8 +39,13 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device | None = 
         raise ValueError(f"checkpoint {path} could not be read: {e}") from e
 
 
+def checkpoints(run_dir: str | Path) -> list[Path]:
+    """The ``model_<iteration>.pt`` files of ``run_dir``, oldest iteration first."""
+    found = [(int(m.group(1)), p) for p in Path(run_dir).glob("model_*.pt") if (m := _CKPT.search(p.name))]
+    return [p for _, p in sorted(found)]
+
+
 def latest_checkpoint(run_dir: str | Path) -> Path | None:
     """The ``model_<iteration>.pt`` with the highest iteration in ``run_dir``, or None."""
-    run_dir = Path(run_dir)
-    found = [(int(m.group(1)), p) for p in run_dir.glob("model_*.pt") if (m := _CKPT.search(p.name))]
-    return max(found)[1] if found else None
+    found = checkpoints(run_dir)
+    return found[-1] if found else None

@@ -9,7 +9,8 @@ from typing import Literal
 
 
 class MetricLogger:
-    """Writes scalars to TensorBoard or wandb and ``metrics.jsonl`` in the run folder.
+    """Writes scalars to TensorBoard or wandb and ``metrics.jsonl`` in the run folder (one row per call:
+    ``iteration``, ``time_s`` since this logger started, the metrics).
 
     wandb honours ``WANDB_MODE=offline`` / ``mode="offline"``: runs log to disk without network.
     """
@@ -51,7 +52,8 @@ class MetricLogger:
 
     def log(self, metrics: dict[str, float], step: int) -> None:
         if self._jsonl is not None:
-            self._jsonl.write(json.dumps({"iteration": step, **metrics}) + "\n")
+            row = {"iteration": step, "time_s": round(time.time() - self._t0, 3), **metrics}
+            self._jsonl.write(json.dumps(row) + "\n")
             self._jsonl.flush()
         if self._tb is not None:
             for k, v in metrics.items():
