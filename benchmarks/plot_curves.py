@@ -42,6 +42,8 @@ def load_run(run_dir: Path) -> dict:
     if not jsonl.is_file():
         raise SystemExit(f"{run_dir}: no metrics.jsonl (expected a locomimic-train run folder)")
     rows = [json.loads(line) for line in jsonl.read_text().splitlines() if line.strip()]
+    # a run resumed from an older checkpoint logs its lost iterations again: the later rows count
+    rows = sorted({r["iteration"]: r for r in rows}.values(), key=lambda r: r["iteration"])
     rows = [r for r in rows if "episode/return" in r]  # iterations in which some episode ended
     agent = cfg["agent"]
     steps_per_it = num_envs * int(agent.get("num_steps_per_env") or agent.get("num_steps_per_iteration") or 1)

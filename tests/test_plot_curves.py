@@ -40,6 +40,11 @@ def test_metrics_jsonl_run(tmp_path):
     (several / "metrics.jsonl").write_text("\n".join(json.dumps(r) for r in rows))
     assert plot_curves.load_run(several)["env_steps"] == [80, 160, 240]
 
+    resumed = _run_dir(tmp_path, "resumed", {"runner": "sac"})  # resumed at iteration 10 after a crash at 30
+    rows += [{"iteration": 20, "episode/count": 1.0, "episode/return": -1.0, "episode/length": 10.0}]
+    (resumed / "metrics.jsonl").write_text("\n".join(json.dumps(r) for r in rows))
+    assert plot_curves.load_run(resumed)["return"] == [10.0, -1.0, 30.0]
+
 
 def test_episode_limit_is_the_envs(tmp_path):
     run = _run_dir(tmp_path, "odd", {"runner": "sac"})
