@@ -21,6 +21,8 @@ from typing import Sequence
 
 import numpy as np
 
+from locomimic.utils.config import ConfigError
+
 #: Data arrays of a clip, in file order; each is ``[T, ...]``.
 ARRAY_FIELDS = ("joint_pos", "joint_vel", "body_pos_w", "body_quat_w", "body_lin_vel_w", "body_ang_vel_w")
 JOINT_FIELDS = ("joint_pos", "joint_vel")
@@ -33,7 +35,7 @@ CSV_NUM_JOINTS = 29
 CSV_NUM_COLUMNS = 3 + 4 + CSV_NUM_JOINTS
 
 
-class MotionFormatError(ValueError):
+class MotionFormatError(ConfigError):
     """A motion file (or clip) that cannot be used; the message names the file, field and problem."""
 
 

@@ -42,6 +42,10 @@ def test_wrong_env_key_names_it(tmp_path):
         run_train(tmp_path, "env.num_envs=-3")
     with pytest.raises(ConfigError, match="unknown task"):
         run_train(tmp_path, "task=NoSuchTask")
+    with pytest.raises(ConfigError, match="no run of Cartpole/ppo with a model_<iteration>.pt checkpoint"):
+        run_train(tmp_path, "resume=true")
+    with pytest.raises(ConfigError, match="run_dir='nowhere' is not a folder"):
+        run_train(tmp_path, "resume=true", "run_dir=nowhere")
     with pytest.raises(ConfigError, match="expected a number"):
         run_train(tmp_path, "+env.episode_length_s=long")
     with pytest.raises(ConfigError, match="capture_step.*expected true or false"):

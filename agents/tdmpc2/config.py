@@ -8,7 +8,7 @@ MPPI planning, as in the report.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 from locomimic.utils.config import DictConfigMixin
 

@@ -222,15 +222,13 @@ def main(argv: list[str] | None = None) -> None:
 
     args.overrides = pairs(args.set, "--set")
     args.agent_overrides = pairs(args.agent_set, "--agent-set")
-    from locomimic.cli.common import ConfigError, resolve_device
+    from locomimic.cli.common import ConfigError, report_error, resolve_device
 
     try:
         args.device = resolve_device(args.device)
         result = BENCHES[args.bench](args)
     except (ConfigError, KeyError, ValueError) as e:
-        message = e.args[0] if isinstance(e, KeyError) and e.args else e  # a KeyError's str() adds quotes
-        print(f"locomimic-bench: error: {message}", file=sys.stderr)
-        sys.exit(2)
+        sys.exit(report_error("locomimic-bench", e))
     if str(args.device).startswith("cuda"):
         import torch
 

@@ -14,10 +14,7 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from locomimic.registry import get_task
-
-
-class ConfigError(ValueError):
-    """A wrong key or value in the run configuration (reported before any work starts)."""
+from locomimic.utils.config import ConfigError, report_error  # noqa: F401  (the commands' error and its report)
 
 
 def resolve_device(device: str) -> str:
@@ -195,29 +192,27 @@ def new_run_dir(resolved: dict, kind: str) -> Path:
     return path
 
 
-def latest_run_dir(runs_root: str | Path, task: str, agent: str) -> Path | None:
-    """The newest run folder of ``task`` trained with ``agent`` (the ``agent=`` choice: sac and meansac apart)."""
-    from locomimic.rl import latest_checkpoint
-
-    root = Path(runs_root) / task / agent
-    runs = sorted(p for p in root.glob("*") if p.is_dir()) if root.is_dir() else []
-    runs = [p for p in runs if latest_checkpoint(p) is not None] or runs  # skip runs that never saved
-    return runs[-1] if runs else None
-
-
 def resume_target(cfg: DictConfig, agent_choice: str | None) -> tuple[Path, Path]:
     """``(run folder, its last checkpoint)`` that ``resume=true`` continues: ``run_dir``, else the newest run
-    of the task and agent holding a checkpoint."""
+    of the task and agent (the ``agent=`` choice: sac and meansac apart) that holds a checkpoint."""
     from locomimic.rl import latest_checkpoint
 
     agent = agent_choice or cfg.agent.runner
-    run_dir = Path(cfg.run_dir) if cfg.run_dir else latest_run_dir(cfg.runs_root, cfg.task, agent)
-    if run_dir is None or not run_dir.is_dir():
-        raise ConfigError(f"resume=true: no run of {cfg.task}/{agent} under {cfg.runs_root} (or run_dir)")
-    checkpoint = latest_checkpoint(run_dir)
-    if checkpoint is None:
-        raise ConfigError(f"resume=true: {run_dir} holds no model_<iteration>.pt checkpoint")
-    return run_dir, checkpoint
+    if cfg.run_dir:
+        run_dir = Path(cfg.run_dir)
+        if not run_dir.is_dir():
+            raise ConfigError(f"resume=true: run_dir={cfg.run_dir!r} is not a folder")
+        checkpoint = latest_checkpoint(run_dir)
+        if checkpoint is None:
+            raise ConfigError(f"resume=true: {run_dir} holds no model_<iteration>.pt checkpoint")
+        return run_dir, checkpoint
+    root = Path(cfg.runs_root) / cfg.task / agent
+    runs = sorted(p for p in root.glob("*") if p.is_dir()) if root.is_dir() else []
+    for run_dir in reversed(runs):  # a newer run that never saved (stopped at start-up) does not hide this one
+        checkpoint = latest_checkpoint(run_dir)
+        if checkpoint is not None:
+            return run_dir, checkpoint
+    raise ConfigError(f"resume=true: no run of {cfg.task}/{agent} with a model_<iteration>.pt checkpoint under {root}")
 
 
 def make_runner(env, agent_cfg: dict, log_dir, device: str, logger_cfg: dict):

@@ -161,7 +161,7 @@ def format_report(result: dict[str, Any]) -> str:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="eval", version_base=None)
 def _main(cfg: DictConfig) -> None:
-    from locomimic.cli.common import ConfigError, load_run, read_run_config, run_dir_arg
+    from locomimic.cli.common import ConfigError, load_run, read_run_config, report_error, run_dir_arg
     from locomimic.registry import get_task
 
     try:
@@ -171,8 +171,7 @@ def _main(cfg: DictConfig) -> None:
         env, runner, resolved = load_run(run_dir, device=cfg.device, num_envs=cfg.num_envs,
                                          checkpoint=cfg.checkpoint, env_overrides=over, plan=cfg.plan)
     except (ConfigError, KeyError) as e:
-        print(f"locomimic-eval: error: {e}", file=sys.stderr)
-        sys.exit(2)
+        sys.exit(report_error("locomimic-eval", e))
     result = evaluate(env, runner, cfg.episodes, int(cfg.seed), bool(cfg.noise))
     result = {
         "task": resolved["task"], "run_dir": str(run_dir), "checkpoint": cfg.checkpoint,

@@ -13,14 +13,13 @@ from locomimic.conf import CONF_DIR
 
 @hydra.main(config_path=str(CONF_DIR), config_name="export", version_base=None)
 def _main(cfg: DictConfig) -> None:
-    from locomimic.cli.common import ConfigError, load_run, run_dir_arg
+    from locomimic.cli.common import ConfigError, load_run, report_error, run_dir_arg
 
     try:
         run_dir = run_dir_arg(cfg)
         env, runner, _ = load_run(run_dir, device=cfg.device, num_envs=64, checkpoint=cfg.checkpoint)
     except ConfigError as e:
-        print(f"locomimic-export: error: {e}", file=sys.stderr)
-        sys.exit(2)
+        sys.exit(report_error("locomimic-export", e))
     out = Path(cfg.output) if cfg.output else run_dir / "policy.onnx"
     runner.export_onnx(out)
     print(f"exported {out} (onnxruntime matches torch within 1e-5)")

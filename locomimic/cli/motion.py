@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 from locomimic.motions.fetch import MotionFetchError
+from locomimic.utils.config import report_error
 
 PROG = "locomimic-motion"
 
@@ -114,8 +115,7 @@ def main(argv: list[str] | None = None) -> int:
         args.run(args)
     except (ValueError, OSError, MotionFetchError) as e:
         # a user error (MotionFormatError is a ValueError): one line, no traceback
-        print(f"{PROG} {args.command}: error: {e}", file=sys.stderr)
-        return 2
+        return report_error(f"{PROG} {args.command}", e)
     return 0
 
 

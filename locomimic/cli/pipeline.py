@@ -13,6 +13,7 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from locomimic.conf import CONF_DIR
+from locomimic.utils.config import ConfigError
 
 PIPELINES = {"passive_walker": ("PassiveWalker", "locomimic.tasks.passive_walker.pipeline")}
 
@@ -30,7 +31,7 @@ def load_config(name: str, quick: bool = False, overrides: list[str] | None = No
         if isinstance(old, bool) != isinstance(new, bool) or (
             isinstance(old, (int, float)) and not isinstance(new, (int, float))
         ):
-            raise ValueError(f"--set {item}: {key} expects a {type(old).__name__} (default {old!r}), got {new!r}")
+            raise ConfigError(f"--set {item}: {key} expects a {type(old).__name__} (default {old!r}), got {new!r}")
     return merged
 
 
@@ -48,21 +49,15 @@ def main(argv: list[str] | None = None) -> int:
     from omegaconf.errors import ConfigKeyError
 
     task, module = PIPELINES[args.pipeline]
-    try:
-        cfg = load_config(args.pipeline, args.quick, args.set)
-    except ConfigKeyError as e:
-        print(f"locomimic-pipeline: error: --set: {e}", file=sys.stderr)
-        return 2
-    except ValueError as e:
-        print(f"locomimic-pipeline: error: {e}", file=sys.stderr)
-        return 2
-    from locomimic.cli.common import ConfigError, new_run_dir, resolve_device
+    from locomimic.cli.common import new_run_dir, report_error, resolve_device
 
     try:
+        cfg = load_config(args.pipeline, args.quick, args.set)
         resolve_device(str(cfg.device))  # before the run folder: device=cuda on a CPU-only machine fails here
-    except ConfigError as e:
-        print(f"locomimic-pipeline: error: {e}", file=sys.stderr)
-        return 2
+    except ConfigKeyError as e:
+        return report_error("locomimic-pipeline", ValueError(f"--set: {e}"))
+    except ValueError as e:  # a --set value of the wrong type, a device this machine lacks
+        return report_error("locomimic-pipeline", e)
 
     resolved = {"runs_root": cfg.runs_root, "task": task, "pipeline": OmegaConf.to_container(cfg),
                 "compare": args.compare}

@@ -35,7 +35,7 @@ def rollout(env, runner, steps: int, video: str | None = None) -> dict[str, floa
 
 @hydra.main(config_path=str(CONF_DIR), config_name="play", version_base=None)
 def _main(cfg: DictConfig) -> None:
-    from locomimic.cli.common import ConfigError, load_run, read_run_config, run_dir_arg
+    from locomimic.cli.common import ConfigError, load_run, read_run_config, report_error, run_dir_arg
     from locomimic.cli.eval import eval_env_overrides
     from locomimic.registry import get_task
 
@@ -44,10 +44,7 @@ def _main(cfg: DictConfig) -> None:
         if cfg.video:
             from locomimic.envs.render import EnvRenderer
 
-            try:
-                EnvRenderer.check_path(cfg.video)
-            except ValueError as e:
-                raise ConfigError(str(e)) from None
+            EnvRenderer.check_path(cfg.video)
         task = cfg.task or read_run_config(run_dir)["task"]
         # motion commands start where asked, over the run's own mode (e.g. SAC's uniform sampling)
         over = eval_env_overrides(get_task(task).env_cfg(), pushes=True, sampling=cfg.sampling)
@@ -56,8 +53,7 @@ def _main(cfg: DictConfig) -> None:
             env_overrides=over, plan=cfg.plan,
         )
     except (ConfigError, KeyError) as e:
-        print(f"locomimic-play: error: {e}", file=sys.stderr)
-        sys.exit(2)
+        sys.exit(report_error("locomimic-play", e))
     torch.manual_seed(cfg.seed)
     print(rollout(env, runner, cfg.steps, cfg.video))
 

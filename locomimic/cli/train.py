@@ -50,7 +50,6 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str, resume: tuple[
 
     from locomimic.cli.common import ConfigError, changed_settings, load_checkpoint_into, make_runner, new_run_dir
     from locomimic.envs import ManagerBasedRlEnv
-    from locomimic.motions.formats import MotionFormatError
     from locomimic.rl import distributed
     from locomimic.utils.config import cfg_to_dict
 
@@ -58,10 +57,7 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str, resume: tuple[
     agent = resolved["agent_choice"]
     env_cfg.seed = distributed.rank_seed(int(resolved["seed"]))
     torch.manual_seed(env_cfg.seed)
-    try:  # before the run folder: a bad env config (e.g. a missing motion file) leaves no empty run behind
-        env = ManagerBasedRlEnv(env_cfg, device=device)
-    except MotionFormatError as e:
-        raise ConfigError(str(e)) from None
+    env = ManagerBasedRlEnv(env_cfg, device=device)  # before the run folder: a bad env config leaves none behind
     run_dir, checkpoint = resume if resume else (None, None)
     changed = []
     if main and resume:  # every rank loads the checkpoint (optimizer state too), so it must be visible to all
@@ -114,14 +110,13 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str, resume: tuple[
 
 @hydra.main(config_path=str(CONF_DIR), config_name="train", version_base=None)
 def _hydra_main(cfg: DictConfig) -> None:
-    from locomimic.cli.common import ConfigError
+    from locomimic.cli.common import ConfigError, report_error
 
     hc = HydraConfig.get()
     try:
         train(cfg, list(hc.overrides.task), hc.runtime.choices.get("agent"))
     except ConfigError as e:
-        print(f"locomimic-train: error: {e}", file=sys.stderr)
-        sys.exit(2)
+        sys.exit(report_error("locomimic-train", e))
     except KeyboardInterrupt:
         sys.exit(130)
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from locomimic.utils.config import ConfigError
 from locomimic.utils.gl import gl_backend
 
 
@@ -37,7 +38,7 @@ class EnvRenderer:
         """``path`` if :meth:`write` can write it: an ``.mp4`` file, or a folder (no suffix) of PNG frames."""
         path = Path(path)
         if path.suffix not in ("", ".mp4"):
-            raise ValueError(f"video={str(path)!r}: expected an .mp4 file, or a folder without suffix for PNG frames")
+            raise ConfigError(f"video={str(path)!r}: expected an .mp4 file, or a folder without suffix for PNG frames")
         return path
 
     @staticmethod

@@ -9,7 +9,7 @@ from __future__ import annotations
 import mujoco
 import torch
 
-from locomimic.scene.entity import EntityCfg, resolve_expr, resolve_values
+from locomimic.scene.entity import EntityCfg, resolve_expr
 from locomimic.utils import math as lm
 
 

@@ -1,10 +1,22 @@
-"""Config plumbing: dataclass configs as plain, YAML-friendly dicts."""
+"""Config plumbing: dataclass configs as plain, YAML-friendly dicts; the error a bad input raises."""
 
 from __future__ import annotations
 
 import dataclasses
 import re
+import sys
 from typing import Any
+
+
+class ConfigError(ValueError):
+    """A wrong key, value or input file, named in the message; the commands print it as one line, no traceback."""
+
+
+def report_error(prog: str, error: Exception) -> int:
+    """Print ``prog: error: message`` to stderr and return the exit status 2 (a KeyError without its quotes)."""
+    message = error.args[0] if isinstance(error, KeyError) and error.args else error
+    print(f"{prog}: error: {message}", file=sys.stderr)
+    return 2
 
 
 def cfg_to_dict(obj: Any) -> Any:
