@@ -66,11 +66,13 @@ bench)  # BENCH_ITEMS picks and orders the items (default: all)
           --steps 50 --repeats 3 --rounds ${ROUNDS:-2} --ours-set capture_step=$(cap) \
           --json "$RES/side_by_side_4096.json" 2>&1 | quiet ;;
     g1env)
-      step "G1 tracking env, 4096 envs: recorded step, op-by-op step, physics alone"
+      step "G1 tracking env, 4096 envs: op-by-op step (compiles the kernels on a bare machine), recorded step, physics alone"
+      bench 180 env --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --repeats 3 --set capture_step=false \
+          --json "$RES/env_g1_4096_eager.json"
       bench 90 env --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --repeats 3 --set capture_step=true \
           --json "$RES/env_g1_4096_graph.json"
-      bench 90 env --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --repeats 3 --set capture_step=false \
-          --json "$RES/env_g1_4096_eager.json"
+      # without the step-graph tests, a recorded step that benched is what the runs after it use
+      [ -s "$RES/env_g1_4096_graph.json" ] && [ ! -f /root/step_graph_ok ] && touch /root/step_graph_ok
       bench 60 sim --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --json "$RES/sim_g1_4096.json" ;;
     ppo)
       step "G1 tracking: PPO iteration, 4096 envs"
@@ -129,6 +131,9 @@ tracking)
     run=$RUNS/Tracking-Flat-G1/ppo/$(basename "$kept"); mkdir -p "$(dirname "$run")"; rm -rf "$run"
     cp -r "$kept" "$run"
     args=(resume=true run_dir="$run")
+  elif [ -f "$RUNS/.last_$name" ] && [ -d "$(cat "$RUNS/.last_$name")" ]; then  # an earlier call on this machine
+    run=$(cat "$RUNS/.last_$name")
+    args=(resume=true run_dir="$run")
   else
     args=(task=Tracking-Flat-G1 env.num_envs=$N "${motion[@]}")
   fi
@@ -147,6 +152,7 @@ tracking)
       runs_root=$RUNS logger=tensorboard agent.save_interval=${SAVE_EVERY:-50} +env.capture_step=$(cap) "${args[@]}" 2>&1 | quiet
   kill $packer 2>/dev/null
   run=${run:-$(ls -d $RUNS/Tracking-Flat-G1/ppo/*/ | tail -1)}; run=${run%/}
+  echo "$run" > "$RUNS/.last_$name"
   pack
   step "locomimic-eval $run"
   timeout ${EVAL_TIMEOUT:-90} python3 -m locomimic.cli.eval run_dir="$run" num_envs=${EVAL_ENVS:-1024} \
