@@ -1,4 +1,6 @@
-"""Hydra configuration: ``train.yaml`` with the ``agent/`` and ``logger/`` groups."""
+"""Hydra configuration: ``train.yaml`` (over the ``train_settings`` node), the ``logger/`` group, the
+eval / play / export commands' settings and the pipelines' YAML; the ``agent`` group is built from the
+agent registry (:mod:`locomimic.cli.config_store`)."""
 
 from pathlib import Path
 

@@ -1,24 +1,14 @@
 # locomimic-train: `locomimic-train task=Cartpole agent=ppo env.num_envs=64 iterations=100`
 # Deeper env fields: `+env.rewards.alive.weight=2.0` (checked against the task's env config).
+# The top-level settings, their defaults and what each means: TrainSettings in locomimic/cli/settings.py
+# (Hydra's `train_settings` node). The agent group: one entry per registered agent, its default config.
 defaults:
+  - train_settings
   - agent: ppo
   - logger: tensorboard
   - _self_
   - override hydra/job_logging: disabled
   - override hydra/hydra_logging: disabled
-
-task: Cartpole
-device: auto          # auto | cpu | cuda | cuda:N
-seed: 0
-iterations: 100       # learning iterations of this invocation
-time_limit_min: null  # stop earlier after this many minutes of training (checkpoint and export as at the end)
-resume: false         # continue the latest run of task/agent (or run_dir) from its last checkpoint
-run_dir: null
-runs_root: runs
-export_onnx: true
-env:
-  num_envs: null      # null: the task's default
-  episode_length_s: null
 
 hydra:
   output_subdir: null

@@ -1,18 +1,28 @@
-"""Task registry: ``register_task`` / ``list_tasks`` / ``make``, plus entry-point discovery.
+"""Registries of tasks, agents and pipelines, and their entry-point discovery.
 
-Other installed packages add tasks through the ``locomimic.tasks`` entry-point group: each entry
-point names a module (imported for its ``register_task`` calls) or a callable (called once).
+* :func:`register_task`: an env config and its per-agent defaults (``locomimic.make``, ``task=NAME``).
+* :func:`register_agent`: a runner factory and its default config (``agent=NAME``, ``locomimic-bench``).
+* :func:`register_pipeline`: a task's curriculum, stage after stage (``locomimic-pipeline NAME``).
+
+Installed packages add to them through entry-point groups: ``locomimic.tasks`` (tasks, and the
+pipelines their task packages register) and ``locomimic.agents``. Each entry point names a module
+(imported for its ``register_*`` calls) or a callable (called once); the built-in ones are entry
+points of this package too.
 """
 
 from __future__ import annotations
 
 import copy
+import difflib
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
+from pathlib import Path
 from typing import Any
 
-ENTRY_POINT_GROUP = "locomimic.tasks"
+TASK_GROUP = "locomimic.tasks"
+AGENT_GROUP = "locomimic.agents"
 
 
 @dataclass(frozen=True)
@@ -21,7 +31,7 @@ class TaskSpec:
     env_cfg: Callable[[], Any]
     """A factory (usually the env config dataclass itself) returning a fresh env config."""
     agents: dict[str, Callable[[], Any]] = field(default_factory=dict)
-    """Agent name -> factory of that agent's default config for this task (``"ppo"``, ``"sac"`` ...)."""
+    """Agent name -> factory of this task's overrides of that agent's defaults (``"ppo"``, ``"sac"`` ...)."""
     description: str = ""
     agent_env: dict[str, dict[str, Any]] = field(default_factory=dict)
     """Agent name -> env overrides (dotted paths, as ``+env.`` on the command line) that this task
@@ -29,8 +39,39 @@ class TaskSpec:
     for the off-policy agents, whose replay buffer a moving start distribution would make stale)."""
 
 
-_REGISTRY: dict[str, TaskSpec] = {}
+@dataclass(frozen=True)
+class AgentSpec:
+    name: str
+    make_runner: Callable[..., Any]
+    """``make_runner(env, cfg, log_dir, device, logger_backend, project)`` -> a :class:`locomimic.rl.Runner`:
+    ``cfg`` is a plain dict (the defaults with the task's and the command line's overrides), ``log_dir``
+    the run folder (None: write nothing), ``logger_backend`` one of ``tensorboard``, ``wandb``, ``none``."""
+    config: Callable[[], dict]
+    """A fresh copy of the default config: the Hydra ``agent=NAME`` entry, every key an ``agent.*`` override."""
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class PipelineSpec:
+    name: str
+    task: str
+    """The task whose run folders hold the pipeline's: ``<runs_root>/<task>/pipeline/<time>-<hash>/``."""
+    run: Callable[[Any, Path, bool], dict]
+    """``run(cfg, out, compare) -> summary``: every stage into the run folder ``out``."""
+    summarize: Callable[[dict], str]
+    """The lines the command prints from a summary."""
+    config: Path
+    """The YAML of the pipeline's settings (``--set key=value`` overrides them)."""
+    quick_config: Path | None = None
+    """Smoke-test sizes merged over ``config`` by ``--quick``."""
+    description: str = ""
+
+
+_TASKS: dict[str, TaskSpec] = {}
+_AGENTS: dict[str, AgentSpec] = {}
+_PIPELINES: dict[str, PipelineSpec] = {}
 _discovered = False
+_agents_discovered = False
 
 
 def register_task(
@@ -41,40 +82,108 @@ def register_task(
     agent_env: dict[str, dict[str, Any]] | None = None,
 ) -> None:
     """Register a task under ``name``; re-registering the same name replaces it."""
-    _REGISTRY[name] = TaskSpec(name, env_cfg, dict(agents or {}), description, dict(agent_env or {}))
+    _TASKS[name] = TaskSpec(name, env_cfg, dict(agents or {}), description, dict(agent_env or {}))
 
 
-def _discover() -> None:
-    global _discovered
-    if _discovered:
-        return
-    _discovered = True
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
+def register_agent(name: str, make_runner: Callable[..., Any], config: dict | Callable[[], dict],
+                   description: str = "") -> None:
+    """Register an agent under ``name`` (``agent=NAME`` on the command line); re-registering replaces it.
+
+    ``config`` is the default config, a dict or a factory of one; see :class:`AgentSpec` for ``make_runner``.
+    """
+    factory = config if callable(config) else (lambda: copy.deepcopy(config))
+    _AGENTS[name] = AgentSpec(name, make_runner, factory, description)
+
+
+def register_pipeline(name: str, task: str, run: Callable[[Any, Path, bool], dict], summarize: Callable[[dict], str],
+                      config: str | Path, quick_config: str | Path | None = None, description: str = "") -> None:
+    """Register a pipeline under ``name`` (``locomimic-pipeline NAME``); see :class:`PipelineSpec`."""
+    quick = Path(quick_config) if quick_config is not None else None
+    _PIPELINES[name] = PipelineSpec(name, task, run, summarize, Path(config), quick, description)
+
+
+def _load_group(group: str) -> None:
+    for ep in entry_points(group=group):
         try:
             obj = ep.load()
-        except Exception as e:  # one broken plugin must not hide the other tasks
-            import warnings
-
-            warnings.warn(f"locomimic: task entry point {ep.name!r} ({ep.value}) failed to load: {e}", stacklevel=2)
+        except Exception as e:  # one broken plugin must not hide the others
+            warnings.warn(f"locomimic: {group} entry point {ep.name!r} ({ep.value}) failed to load: {e}", stacklevel=3)
             continue
         if callable(obj):
             obj()
 
 
+def _discover() -> None:
+    global _discovered
+    if not _discovered:
+        _discovered = True
+        _load_group(TASK_GROUP)
+
+
+def _discover_agents() -> None:
+    global _agents_discovered
+    if not _agents_discovered:
+        _agents_discovered = True
+        _load_group(AGENT_GROUP)
+
+
+def _lookup(kind: str, name: str, registry: dict) -> Any:
+    if name not in registry:
+        close = difflib.get_close_matches(name, list(registry), n=3)
+        hint = f"; did you mean {close}?" if close else ""
+        raise KeyError(f"unknown {kind} {name!r}{hint} (registered: {sorted(registry)})")
+    return registry[name]
+
+
 def list_tasks() -> list[str]:
     _discover()
-    return sorted(_REGISTRY)
+    return sorted(_TASKS)
 
 
 def get_task(name: str) -> TaskSpec:
     _discover()
-    if name not in _REGISTRY:
-        import difflib
+    return _lookup("task", name, _TASKS)
 
-        close = difflib.get_close_matches(name, list(_REGISTRY), n=3)
-        hint = f"; did you mean {close}?" if close else ""
-        raise KeyError(f"unknown task {name!r}{hint} (registered: {sorted(_REGISTRY)})")
-    return _REGISTRY[name]
+
+def list_agents() -> list[str]:
+    _discover_agents()
+    return sorted(_AGENTS)
+
+
+def get_agent(name: str) -> AgentSpec:
+    _discover_agents()
+    return _lookup("agent", name, _AGENTS)
+
+
+def list_pipelines() -> list[str]:
+    _discover()
+    return sorted(_PIPELINES)
+
+
+def get_pipeline(name: str) -> PipelineSpec:
+    _discover()
+    return _lookup("pipeline", name, _PIPELINES)
+
+
+def agent_config(agent: str, task: str | None = None, base: dict | None = None) -> dict:
+    """``agent``'s config for ``task``: ``base`` (default: the agent's registered defaults) with the task's
+    overrides for that agent merged over it (``register_task(agents={agent: ...})``)."""
+    from omegaconf import OmegaConf
+
+    cfg = copy.deepcopy(base) if base is not None else get_agent(agent).config()
+    tuned = get_task(task).agents.get(agent) if task is not None else None
+    if tuned is None:
+        return cfg
+    return OmegaConf.to_container(OmegaConf.merge(cfg, tuned() if callable(tuned) else tuned))
+
+
+def make_runner(agent: str, env, cfg: dict | None = None, log_dir: str | Path | None = None, device: str = "cpu",
+                logger_backend: str = "none", project: str = "locomimic"):
+    """The registered ``agent``'s runner on ``env``: ``cfg`` (default: the agent's defaults, see
+    :func:`agent_config`) and a run folder ``log_dir`` (None: it writes nothing)."""
+    spec = get_agent(agent)
+    cfg = spec.config() if cfg is None else cfg
+    return spec.make_runner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
 
 def make(name: str, num_envs: int | None = None, device: str = "cpu", cfg: Any = None, **overrides: Any):

@@ -40,3 +40,19 @@ def test_bench_rejects_an_unknown_agent_key(tmp_path):
     with pytest.raises(SystemExit) as e:
         main(["sac", "--task", "Cartpole", "--num-envs", "2", "--device", "cpu", "--agent-set", "nope=1"])
     assert e.value.code == 2
+
+
+def test_bench_uses_only_public_runner_methods():
+    """The benches time what any registered agent offers (``learn``, ``collect``, ``update``, ``act``), never a
+    runner's internals, and build runners through the registry, importing no agent module."""
+    import ast
+    from pathlib import Path
+
+    import locomimic.cli.bench as bench
+
+    tree = ast.parse(Path(bench.__file__).read_text())
+    private = [f"line {n.lineno}: runner.{n.attr}" for n in ast.walk(tree) if isinstance(n, ast.Attribute)
+               and isinstance(n.value, ast.Name) and n.value.id == "runner" and n.attr.startswith("_")]
+    assert not private
+    imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    assert not any(m.startswith("locomimic.agents") for m in imported if m)

@@ -12,9 +12,9 @@ import pytest
 import yaml
 from hydra import compose, initialize_config_dir
 
-from locomimic.cli.common import ConfigError
 from locomimic.cli.train import train
 from locomimic.conf import CONF_DIR
+from locomimic.utils.config import ConfigError
 
 
 def run_train(tmp_path: Path, *overrides: str, logger: str = "none") -> Path:
@@ -74,7 +74,7 @@ def test_train_writes_run_folder_and_resume_continues(tmp_path):
     (run.parent / "9999-12-31_00-00-00-deadbeef").mkdir()  # newer, but never saved (e.g. killed at once)
     assert run_train(tmp_path, "iterations=1", "resume=true") == run  # the run's own settings, not the defaults
     assert sorted(p.name for p in run.glob("config*.yaml")) == ["config.yaml"]  # nothing changed
-    from locomimic.cli.common import load_run
+    from locomimic.cli.runners import load_run
 
     env, runner, _ = load_run(run, device="cpu")
     assert env.num_envs == 8 and runner.cfg["num_steps_per_env"] == 8 and runner.current_iteration == 4
@@ -109,7 +109,7 @@ def test_damaged_checkpoint_is_named_with_the_others(tmp_path):
     (run / "model_2.pt").write_bytes(b"truncated")
     with pytest.raises(ConfigError, match=r"model_2.pt could not be read.*other checkpoints .*\['model_1.pt'\]"):
         run_train(tmp_path, "iterations=1", "resume=true")
-    from locomimic.cli.common import load_run
+    from locomimic.cli.runners import load_run
 
     _, runner, _ = load_run(run, device="cpu", checkpoint="model_1.pt")  # a file name is looked up in the run
     assert runner.current_iteration == 1
@@ -132,7 +132,7 @@ def test_term_set_to_null_is_removed_and_recorded(tmp_path):
     resolved = yaml.safe_load((run / "config.yaml").read_text())
     assert resolved["env_overrides"]["rewards.upright"] is None  # eval and play rebuild the same env
     assert "episode_length_s" not in resolved["env_overrides"]  # train.yaml's null: the task's own value
-    from locomimic.cli.common import load_run
+    from locomimic.cli.runners import load_run
 
     env, _, _ = load_run(run, device="cpu", num_envs=2)
     assert "upright" not in env.reward_manager.term_names
@@ -140,7 +140,7 @@ def test_term_set_to_null_is_removed_and_recorded(tmp_path):
 
 @pytest.mark.parametrize("command", ["eval", "export", "play"])
 def test_run_dir_is_required(command):
-    from locomimic.cli.common import run_dir_arg
+    from locomimic.cli.run_folders import run_dir_arg
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
         cfg = compose(config_name=command)
@@ -188,7 +188,7 @@ def test_export_and_play_commands(tmp_path):
     )
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "p.onnx").is_file()
-    from locomimic.cli.common import load_run
+    from locomimic.cli.runners import load_run
     from locomimic.cli.play import rollout
 
     env, runner, _ = load_run(run, device="cpu", num_envs=2)
@@ -237,7 +237,7 @@ def test_wandb_offline_logging_needs_no_network(tmp_path, monkeypatch):
     ("sac", ["+env.commands.motion.sampling_mode=adaptive"], "adaptive"),  # the command line wins
 ])
 def test_task_env_defaults_per_agent(agent, extra, expected):
-    from locomimic.cli.common import resolve_run_config
+    from locomimic.cli.run_config import resolve_run_config
 
     args = ["task=Tracking-Flat-G1", f"agent={agent}", *extra]
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
@@ -253,7 +253,7 @@ def test_tdmpc2_run_evaluates_with_its_policy_prior_on_request(tmp_path):
              "agent.seed_iterations=1", "agent.num_samples=8", "agent.num_pi_trajs=2", "agent.num_elites=2",
              "agent.explore_envs=1", "agent.horizon=2", "agent.mppi_iterations=1"]
     run = run_train(tmp_path, "agent=tdmpc2", "iterations=2", "env.num_envs=2", "export_onnx=false", *small)
-    from locomimic.cli.common import load_run
+    from locomimic.cli.runners import load_run
 
     _, runner, _ = load_run(run, device="cpu", num_envs=2, plan=False)
     assert runner.cfg.plan is False and runner.current_iteration == 2

@@ -13,10 +13,11 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
-from locomimic.cli.common import ConfigError, load_run
+from locomimic.cli.runners import load_run
 from locomimic.cli.train import train
 from locomimic.conf import CONF_DIR
 from locomimic.envs import ManagerBasedRlEnv
+from locomimic.utils.config import ConfigError
 
 
 def run_train(runs_root: Path, *overrides: str) -> Path:
@@ -95,12 +96,12 @@ def test_a_bad_command_line_exits_2_with_one_line(tmp_path, monkeypatch, capsys)
 
 
 def test_play_checks_the_video_path_before_the_rollout(tmp_path, monkeypatch, capsys):
-    from locomimic.cli import common, play
+    from locomimic.cli import play, runners
 
     def rollout_started(*args, **kwargs):
         raise AssertionError("the env was built and rolled out before the video path was checked")
 
-    monkeypatch.setattr(common, "load_run", rollout_started)
+    monkeypatch.setattr(runners, "load_run", rollout_started)
     a_file = tmp_path / "taken"
     a_file.write_text("")
     video = a_file / "play.mp4"

@@ -123,7 +123,7 @@ def _worker(out: Path) -> None:
     """Runs under torchrun: trains each agent through ``train`` and saves this rank's learner around ``learn``."""
     from hydra import compose, initialize_config_dir
 
-    import locomimic.cli.common as common
+    import locomimic.cli.runners as runners
     from locomimic.cli.train import train
     from locomimic.conf import CONF_DIR
     from locomimic.rl import distributed
@@ -133,13 +133,13 @@ def _worker(out: Path) -> None:
     cwd = out / f"cwd_rank{rank}"
     cwd.mkdir()
     os.chdir(cwd)  # anything a rank writes outside runs_root would land here
-    make_runner = common.make_runner
+    build_runner = runners.build_runner
     for agent, overrides in AGENTS.items():
         saved: dict = {}
 
-        def recording_make_runner(env, *args, **kwargs):
+        def recording_build_runner(env, *args, **kwargs):
             saved["reset_obs"] = env.reset()[0]["policy"].clone()
-            runner = make_runner(env, *args, **kwargs)
+            runner = build_runner(env, *args, **kwargs)
             runner.save(cwd.parent / f"{agent}_before{rank}.pt")
             runner_learn = runner.learn
 
@@ -150,7 +150,7 @@ def _worker(out: Path) -> None:
             runner.learn = learn
             return runner
 
-        common.make_runner = recording_make_runner
+        runners.build_runner = recording_build_runner
         args = [f"runs_root={out / 'runs'}", "device=cpu", "logger=none", "env.num_envs=4", f"agent={agent}",
                 *overrides]
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
@@ -162,7 +162,7 @@ def _worker(out: Path) -> None:
             path.unlink()
         saved["run_dir"] = str(run_dir) if run_dir is not None else None
         torch.save(saved, out / f"{agent}_rank{rank}.pt")
-    common.make_runner = make_runner
+    runners.build_runner = build_runner
     torch.distributed.destroy_process_group()
 
 

@@ -9,8 +9,8 @@ import torch.nn.functional as F
 from rsl_rl.modules import MLP, EmpiricalNormalization
 
 import locomimic
-from locomimic.tasks.passive_walker.bc import HUBER_DELTA, LOSSES, BcCfg, BcPolicy, train_bc
-from locomimic.tasks.passive_walker.demos import Demos, collect
+from locomimic.tasks.passive_walker.curriculum.bc import HUBER_DELTA, LOSSES, BcCfg, BcPolicy, train_bc
+from locomimic.tasks.passive_walker.curriculum.demos import Demos, collect
 
 
 pytestmark = pytest.mark.usefixtures("single_thread")

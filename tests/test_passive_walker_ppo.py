@@ -10,9 +10,9 @@ import torch
 import locomimic
 from locomimic.agents.ppo import PpoRunner
 from locomimic.agents.ppo.imitation import ImitationPpoRunner, ImitationSchedule
-from locomimic.tasks.passive_walker.bc import BcPolicy
-from locomimic.tasks.passive_walker.evaluation import RideAlongEval
-from locomimic.tasks.passive_walker.finetune import PpoStageCfg, ppo_agent_cfg
+from locomimic.tasks.passive_walker.curriculum.bc import BcPolicy
+from locomimic.tasks.passive_walker.curriculum.evaluation import RideAlongEval
+from locomimic.tasks.passive_walker.curriculum.finetune import PpoStageCfg, ppo_agent_cfg
 
 
 pytestmark = pytest.mark.usefixtures("single_thread")

@@ -8,8 +8,8 @@ import torch
 
 import locomimic
 from locomimic.robots.passive_walker import ACTION_JOINT_NAMES, ACTION_LIMITS, INIT_FORWARD_SPEED, SLIDE_X, TORSO_PITCH
-from locomimic.tasks.passive_walker.demos import Demos, collect
-from locomimic.tasks.passive_walker.evaluation import evaluate
+from locomimic.tasks.passive_walker.curriculum.demos import Demos, collect
+from locomimic.tasks.passive_walker.curriculum.evaluation import evaluate
 from locomimic.tasks.passive_walker.mdp import expert_action
 
 

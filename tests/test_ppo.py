@@ -11,15 +11,13 @@ import torch
 from omegaconf import OmegaConf
 
 import locomimic
-from locomimic.agents.ppo import PpoRunner
-from locomimic.conf import CONF_DIR
+from locomimic.agents.ppo import PpoRunner, ppo_config
 from locomimic.export.onnx import read_metadata
 from locomimic.tasks.cartpole.cartpole_env_cfg import cartpole_ppo_cfg
 
 
 def ppo_cfg(**over) -> dict:
-    base = OmegaConf.load(CONF_DIR / "agent" / "ppo.yaml")
-    cfg = OmegaConf.to_container(OmegaConf.merge(base, cartpole_ppo_cfg(), over))
+    cfg = OmegaConf.to_container(OmegaConf.merge(ppo_config(), cartpole_ppo_cfg(), over))
     return copy.deepcopy(cfg)
 
 

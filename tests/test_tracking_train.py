@@ -59,7 +59,7 @@ def test_onnx_metadata_lists_the_joints_in_actuator_order_with_their_gains(run):
 
 
 def test_plain_export_carries_the_motion_side(run, tmp_path):
-    from locomimic.cli.common import load_run
+    from locomimic.cli.runners import load_run
 
     env, runner, _ = load_run(run, device="cpu", num_envs=2)
     path = tmp_path / "deploy.onnx"
@@ -75,7 +75,7 @@ def test_plain_export_carries_the_motion_side(run, tmp_path):
 def test_export_with_the_motion_baked_in(run, tmp_path):
     import onnxruntime as ort
 
-    from locomimic.cli.common import load_run
+    from locomimic.cli.runners import load_run
     from locomimic.tasks.tracking.export import export_policy_with_motion
 
     env, runner, _ = load_run(run, device="cpu", num_envs=2)
@@ -94,7 +94,7 @@ def test_export_with_the_motion_baked_in(run, tmp_path):
 
 
 def test_evaluation_is_deterministic(run):
-    from locomimic.cli.common import load_run
+    from locomimic.cli.runners import load_run
     from locomimic.cli.eval import eval_env_overrides, evaluate
     from locomimic.registry import get_task
 
@@ -141,7 +141,7 @@ def test_evaluate_works_without_a_motion_command():
     from locomimic.registry import get_task
 
     assert eval_env_overrides(get_task("Cartpole").env_cfg(), pushes=False, sampling="start") == {}
-    from locomimic.cli.common import ConfigError
+    from locomimic.utils.config import ConfigError
 
     with pytest.raises(ConfigError, match="sampling='sometimes': expected start, uniform, adaptive or null"):
         eval_env_overrides(get_task("Cartpole").env_cfg(), pushes=False, sampling="sometimes")  # eval's and play's check

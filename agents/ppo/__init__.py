@@ -1,6 +1,18 @@
-"""PPO from rsl-rl-lib, glued to locomimic envs."""
+"""PPO from rsl-rl-lib, glued to locomimic envs; registered as ``agent=ppo`` (defaults: ``config.yaml``)."""
+
+from pathlib import Path
+
+import yaml
 
 from locomimic.agents.ppo.runner import PpoRunner
+from locomimic.registry import register_agent
+
+CONFIG = Path(__file__).with_name("config.yaml")
+
+
+def ppo_config() -> dict:
+    """PPO's default config, rsl-rl's dict format (``config.yaml``)."""
+    return yaml.safe_load(CONFIG.read_text())
 
 
 def make_runner(env, cfg: dict, log_dir=None, device: str = "cpu", logger_backend: str = "tensorboard",
@@ -8,4 +20,6 @@ def make_runner(env, cfg: dict, log_dir=None, device: str = "cpu", logger_backen
     return PpoRunner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
 
-__all__ = ["PpoRunner", "make_runner"]
+register_agent("ppo", make_runner, ppo_config, description="rsl-rl's PPO (OnPolicyRunner), on-policy")
+
+__all__ = ["PpoRunner", "make_runner", "ppo_config"]

@@ -42,7 +42,6 @@ class PpoRunner(OnPolicyRunner):
         project: str = "locomimic",
     ):
         cfg = copy.deepcopy(cfg)
-        cfg.pop("runner", None)
         cfg["logger"] = _writer_cfg(logger_backend, project)
         self.lm_env = env
         self.log_every = int(cfg.pop("log_interval", 1))

@@ -1,7 +1,7 @@
 """SAC and MeanSAC for batched GPU envs (LocoMimic report section 2.2, 4.1 and Appendix D).
 
-``make_runner`` is what the CLI calls for ``agent=sac`` and ``agent=meansac``; MeanSAC is the same
-runner with ``layer_norm=True`` and ``mean_q=True`` (see :func:`mean_sac_cfg`).
+Registered as ``agent=sac`` and ``agent=meansac``: one runner (:func:`make_runner`), two default
+configs; MeanSAC's sets ``layer_norm=True`` and ``mean_q=True`` (see :func:`mean_sac_cfg`).
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import torch
 
 from locomimic.agents.sac.config import SacCfg, mean_sac_cfg
 from locomimic.agents.sac.runner import SacRunner
+from locomimic.registry import register_agent
 
 
 def make_runner(
@@ -28,5 +29,9 @@ def make_runner(
         cfg = SacCfg.from_dict(dict(cfg))
     return SacRunner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
+
+register_agent("sac", make_runner, lambda: SacCfg().to_dict(), description="SAC, twin critics (SacCfg)")
+register_agent("meansac", make_runner, lambda: mean_sac_cfg().to_dict(),
+               description="MeanSAC: LayerNorm critics, mean of the two Q values (mean_sac_cfg)")
 
 __all__ = ["SacCfg", "SacRunner", "make_runner", "mean_sac_cfg"]

@@ -1,4 +1,4 @@
-"""Single-task TD-MPC2 (report section 2.3, Appendix E): a latent world model planned with MPPI.
+"""Single-task TD-MPC2 (report section 2.3, Appendix E): a latent world model planned with MPPI; ``agent=tdmpc2``.
 
 Modules: :mod:`.math` (symlog, two-hot, SimNorm), :mod:`.config` (:class:`TdMpc2Cfg`),
 :mod:`.world_model`, :mod:`.planner` (batched MPPI), :mod:`.agent` (the update) and :mod:`.runner`
@@ -15,6 +15,7 @@ import torch
 
 from locomimic.agents.tdmpc2.config import TdMpc2Cfg
 from locomimic.agents.tdmpc2.runner import TdMpc2Runner
+from locomimic.registry import register_agent
 
 
 def make_runner(
@@ -28,5 +29,8 @@ def make_runner(
     """A :class:`TdMpc2Runner` from a config object or a plain (YAML) dict (unknown keys fail)."""
     return TdMpc2Runner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
+
+register_agent("tdmpc2", make_runner, lambda: TdMpc2Cfg().to_dict(),
+               description="TD-MPC2: latent world model planned with batched MPPI (TdMpc2Cfg)")
 
 __all__ = ["TdMpc2Cfg", "TdMpc2Runner", "make_runner"]

@@ -1,5 +1,5 @@
 # Hydra multirun over reward scale x learning rate x network size for BC-seeded walker PPO:
-#   python -m locomimic.tasks.passive_walker.sweep -m demos=runs/PassiveWalker/pipeline/<run>/demos.npz
+#   python -m locomimic.tasks.passive_walker.curriculum.sweep -m demos=runs/PassiveWalker/pipeline/<run>/demos.npz
 # runs the grid in hydra.sweeper.params (override any axis on the command line, e.g. net=small,medium,large);
 # each job trains BC (MSE) for its network, then PPO for `iterations`, then evaluates deterministically
 # and writes result.json; at the end summary.md and sweep.png land in the sweep folder.
@@ -41,4 +41,4 @@ hydra:
     chdir: false
   callbacks:
     summary:
-      _target_: locomimic.tasks.passive_walker.sweep.SweepSummary
+      _target_: locomimic.tasks.passive_walker.curriculum.sweep.SweepSummary

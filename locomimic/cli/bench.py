@@ -2,6 +2,9 @@
 
 Warm-up (compilation, graph capture) is excluded; each figure is the median of ``--repeats``
 timed blocks with its spread (min-max); the device and library versions are printed with it.
+The ppo, sac and tdmpc2 benches build the registered agent's runner as ``locomimic-train`` does
+(:func:`locomimic.cli.runners.build_runner`) and time only its public methods (``learn``,
+``collect``, ``update``, ``act``).
 """
 
 from __future__ import annotations
@@ -60,7 +63,7 @@ def _summary(per_call: list[float], items: int) -> dict:
 
 
 def _make_env(task: str, num_envs: int, device: str, overrides: dict | None = None):
-    from locomimic.cli.common import apply_env_overrides
+    from locomimic.cli.overrides import apply_env_overrides
     from locomimic.envs import ManagerBasedRlEnv
     from locomimic.registry import get_task
 
@@ -113,36 +116,46 @@ def bench_env(args) -> dict:
     return out
 
 
-def bench_ppo(args) -> dict:
-    """Seconds per PPO iteration split into collection and learning."""
-    import copy
-
-    from locomimic.agents.ppo import PpoRunner
-    from locomimic.registry import get_task
+def _make_runner(args, env):
+    """The ``--agent``'s runner (registered; default: the bench's name) with the task's defaults for it and
+    the ``--agent-set`` overrides (dotted keys, e.g. ``algorithm.learning_rate``); it writes nothing."""
     from omegaconf import OmegaConf
-    from locomimic.conf import CONF_DIR
 
+    from locomimic.cli.runners import build_runner
+    from locomimic.registry import agent_config
+
+    cfg = OmegaConf.create(agent_config(args.agent, args.model))
+    for key, value in args.agent_overrides.items():  # a key the agent does not know: its runner refuses it
+        OmegaConf.update(cfg, key, value, merge=True)
+    return build_runner(env, args.agent, OmegaConf.to_container(cfg), None, str(env.device), {"backend": "none"})
+
+
+def _config_fields(runner, args, *names: str):
+    """The runner config's fields ``names`` that the bench reads; a config without them fails naming them."""
+    from locomimic.utils.config import ConfigError
+
+    cfg = getattr(runner, "cfg", None)
+    missing = [n for n in names if not hasattr(cfg, n)]
+    if missing:
+        raise ConfigError(f"--agent {args.agent}: the {args.bench} bench reads {', '.join(names)} of the runner's "
+                          f"config, and {type(runner).__name__}.cfg has no {', '.join(missing)}")
+    return [getattr(cfg, n) for n in names]
+
+
+def bench_ppo(args) -> dict:
+    """Seconds per on-policy iteration split into collection (``collect``) and learning (``update``)."""
     env = _make_env(args.model, args.num_envs, args.device, args.overrides)
-    base = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "agent" / "ppo.yaml"))
-    task_over = get_task(args.model).agents.get("ppo")
-    cfg = OmegaConf.to_container(OmegaConf.merge(base, task_over() if task_over else {}))
-    runner = PpoRunner(env, copy.deepcopy(cfg), log_dir=None, device=str(env.device))
-    runner.learn(1)  # warm-up
+    runner = _make_runner(args, env)
+    runner.learn(1)  # warm-up (and the policy in training mode)
     collect, learn = [], []
-    for _ in range(args.repeats):
-        runner.learn(1)
-        collect.append(runner.last_timing["collect_s"])
-        learn.append(runner.last_timing["learn_s"])
+    for _ in range(args.repeats):  # an update consumes the rollout of the collect before it
+        collect += _time_blocks(runner.collect, 1, 1, env.device)
+        learn += _time_blocks(runner.update, 1, 1, env.device)
     return {
         "collect_s": statistics.median(collect),
         "learn_s": statistics.median(learn),
         "iteration_s": statistics.median([c + l for c, l in zip(collect, learn)]),
     }
-
-
-def _agent_cfg(default, overrides: dict):
-    """``default`` (a runner config) with the ``--agent-set`` overrides; an unknown key fails naming it."""
-    return type(default).from_dict({**default.to_dict(), **overrides})
 
 
 def bench_sac(args) -> dict:
@@ -151,30 +164,28 @@ def bench_sac(args) -> dict:
     The blocks call the runner's own collection and update steps (``collect`` / ``update``) once the
     buffer holds ``learning_starts`` iterations, so the update figure is the steady state of training.
     """
-    from locomimic.agents.sac import SacCfg, SacRunner, mean_sac_cfg
-
     env = _make_env(args.model, args.num_envs, args.device, args.overrides)
-    cfg = _agent_cfg(mean_sac_cfg() if args.agent == "meansac" else SacCfg(), args.agent_overrides)
-    runner = SacRunner(env, cfg, log_dir=None, device=env.device, logger_backend="none")
-    runner.learn(cfg.learning_starts + 2)  # fill the buffer; the first updates allocate and warm up
+    runner = _make_runner(args, env)
+    starts, steps, updates, batch = _config_fields(
+        runner, args, "learning_starts", "num_steps_per_iteration", "num_updates_per_iteration", "batch_size")
+    runner.learn(starts + 2)  # fill the buffer; the first updates allocate and warm up
     collect = _time_blocks(runner.collect, args.steps, args.repeats, env.device)
     update = _time_blocks(runner.update, args.steps, args.repeats, env.device)
     return {
-        "collect_env_steps_per_s": _summary(collect, env.num_envs * cfg.num_steps_per_iteration),
-        "updates_per_s": _summary(update, cfg.num_updates_per_iteration),
+        "collect_env_steps_per_s": _summary(collect, env.num_envs * steps),
+        "updates_per_s": _summary(update, updates),
         "iteration_s": statistics.median(collect) + statistics.median(update),
-        "batch_size": cfg.batch_size,
+        "batch_size": batch,
     }
 
 
 def bench_tdmpc2(args) -> dict:
     """TD-MPC2: planning latency per env step (MPPI over all envs), env steps/s of collection, updates/s."""
-    from locomimic.agents.tdmpc2 import TdMpc2Cfg, TdMpc2Runner
-
     env = _make_env(args.model, args.num_envs, args.device, args.overrides)
-    cfg = _agent_cfg(TdMpc2Cfg(), args.agent_overrides)
-    runner = TdMpc2Runner(env, cfg, log_dir=None, device=env.device, logger_backend="none")
-    runner.learn(cfg.seed_iterations + 2)  # random seed phase, then planned steps and updates warm up
+    runner = _make_runner(args, env)
+    seed_iterations, updates, batch = _config_fields(
+        runner, args, "seed_iterations", "updates_per_collect", "batch_size")
+    runner.learn(seed_iterations + 2)  # random seed phase, then planned steps and updates warm up
     runner.act(env.obs, deterministic=False)  # the planner of ``act`` is made on its first call
     plan = _time_blocks(lambda: runner.act(env.obs, deterministic=False), args.steps, args.repeats, env.device)
     collect = _time_blocks(runner.collect, args.steps, args.repeats, env.device)
@@ -182,12 +193,14 @@ def bench_tdmpc2(args) -> dict:
     return {
         "plan_ms_per_env_step": statistics.median(plan) * 1e3,
         "collect_env_steps_per_s": _summary(collect, env.num_envs),
-        "updates_per_s": _summary(update, cfg.updates_per_collect),
-        "batch_size": cfg.batch_size,
+        "updates_per_s": _summary(update, updates),
+        "batch_size": batch,
     }
 
 
 BENCHES = {"sim": bench_sim, "env": bench_env, "ppo": bench_ppo, "sac": bench_sac, "tdmpc2": bench_tdmpc2}
+AGENT_BENCHES = ("ppo", "sac", "tdmpc2")
+"""The benches that time a runner: by default the registered agent of the bench's name (``--agent``)."""
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -201,9 +214,11 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--json", type=Path, default=None, help="also write the result here")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="env config override, e.g. --set motion_file=clip.npz (repeatable)")
-    p.add_argument("--agent", choices=["sac", "meansac"], default="sac", help="the sac bench's variant")
+    p.add_argument("--agent", default=None,
+                   help="registered agent the ppo / sac / tdmpc2 bench times (default: the bench's name; "
+                        "e.g. sac --agent meansac)")
     p.add_argument("--agent-set", action="append", default=[], metavar="KEY=VALUE",
-                   help="sac / tdmpc2 config override, e.g. --agent-set batch_size=4096 (repeatable)")
+                   help="agent config override, e.g. --agent-set batch_size=4096 (repeatable)")
     args = p.parse_args(argv)
     import yaml
 
@@ -218,7 +233,12 @@ def main(argv: list[str] | None = None) -> None:
 
     args.overrides = pairs(args.set, "--set")
     args.agent_overrides = pairs(args.agent_set, "--agent-set")
-    from locomimic.cli.common import ConfigError, report_error, resolve_device
+    if args.bench in AGENT_BENCHES:
+        args.agent = args.agent or args.bench
+    elif args.agent or args.agent_overrides:
+        p.error(f"--agent / --agent-set: the {args.bench} bench times no agent")
+    from locomimic.cli.settings import resolve_device
+    from locomimic.utils.config import ConfigError, report_error
 
     try:
         args.device = resolve_device(args.device)
@@ -229,7 +249,7 @@ def main(argv: list[str] | None = None) -> None:
         import torch
 
         result["peak_gpu_memory_gb"] = torch.cuda.max_memory_allocated() / 2**30
-    agent = {"sac": args.agent, "tdmpc2": "tdmpc2"}.get(args.bench)
+    agent = args.agent
     record = {"bench": args.bench, "model": args.model, "num_envs": args.num_envs,
               **({"agent": agent, "agent_overrides": args.agent_overrides} if agent else {}),
               **_environment(args.device), **result}

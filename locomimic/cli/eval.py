@@ -30,7 +30,7 @@ def eval_env_overrides(env_cfg, pushes: bool, sampling: str | None) -> dict[str,
     """Overrides of a task's env config for evaluation and play: pushes off unless ``pushes``,
     motion commands sampling their starts as ``sampling`` says (None: as the run trained)."""
     from locomimic import mdp
-    from locomimic.cli.common import ConfigError
+    from locomimic.utils.config import ConfigError
 
     if sampling not in SAMPLING_CHOICES:
         raise ConfigError(f"sampling={sampling!r}: expected start, uniform, adaptive or null (the run's)")
@@ -161,7 +161,10 @@ def format_report(result: dict[str, Any]) -> str:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="eval", version_base=None)
 def _main(cfg: DictConfig) -> None:
-    from locomimic.cli.common import ConfigError, int_setting, load_run, read_run_config, report_error, run_dir_arg
+    from locomimic.cli.run_folders import read_run_config, run_dir_arg
+    from locomimic.cli.runners import load_run
+    from locomimic.cli.settings import int_setting
+    from locomimic.utils.config import ConfigError, report_error
     from locomimic.registry import get_task
 
     try:

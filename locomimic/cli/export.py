@@ -13,7 +13,9 @@ from locomimic.conf import CONF_DIR
 
 @hydra.main(config_path=str(CONF_DIR), config_name="export", version_base=None)
 def _main(cfg: DictConfig) -> None:
-    from locomimic.cli.common import ConfigError, load_run, report_error, run_dir_arg
+    from locomimic.cli.run_folders import run_dir_arg
+    from locomimic.cli.runners import load_run
+    from locomimic.utils.config import ConfigError, report_error
 
     try:
         run_dir = run_dir_arg(cfg)

@@ -35,8 +35,11 @@ def rollout(env, runner, steps: int, video: str | None = None) -> dict[str, floa
 
 @hydra.main(config_path=str(CONF_DIR), config_name="play", version_base=None)
 def _main(cfg: DictConfig) -> None:
-    from locomimic.cli.common import ConfigError, int_setting, load_run, read_run_config, report_error, run_dir_arg
+    from locomimic.cli import runners
     from locomimic.cli.eval import eval_env_overrides
+    from locomimic.cli.run_folders import read_run_config, run_dir_arg
+    from locomimic.cli.settings import int_setting
+    from locomimic.utils.config import ConfigError, report_error
     from locomimic.registry import get_task
 
     try:  # every value is checked before the env is built and the rollout runs
@@ -50,7 +53,7 @@ def _main(cfg: DictConfig) -> None:
         task = cfg.task or read_run_config(run_dir)["task"]
         # motion commands start where asked, over the run's own mode (e.g. SAC's uniform sampling)
         over = eval_env_overrides(get_task(task).env_cfg(), pushes=True, sampling=cfg.sampling)
-        env, runner, _ = load_run(
+        env, runner, _ = runners.load_run(
             run_dir, device=cfg.device, num_envs=cfg.num_envs, checkpoint=cfg.checkpoint, task=task,
             env_overrides=over, plan=cfg.plan,
         )

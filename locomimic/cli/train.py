@@ -12,30 +12,24 @@ import yaml
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from locomimic.cli.config_store import register_agent_configs
+from locomimic.cli.config_store import register_configs
 from locomimic.conf import CONF_DIR
 
-register_agent_configs()
+register_configs()  # before Hydra composes train.yaml: its defaults name these nodes
 
 
-def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str | None = None) -> Path | None:
+def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str) -> Path | None:
     """Resolve, validate, build and train; returns the run folder (``None`` on ranks other than 0).
 
     ``resume=true`` continues a run with its own ``config.yaml`` under the new command line. Under
     ``torchrun`` every process trains its own env on ``cuda:LOCAL_RANK`` (or the CPU, over gloo) with
     seed ``seed + rank``; only rank 0 writes the run folder, logs, checkpoints and exports.
     """
-    from locomimic.cli.common import (
-        ConfigError,
-        check_runs_root,
-        int_setting,
-        read_run_config,
-        resolve_device,
-        resolve_run_config,
-        resume_target,
-        writable_folder,
-    )
+    from locomimic.cli.run_config import resolve_run_config
+    from locomimic.cli.run_folders import check_runs_root, read_run_config, resume_target
+    from locomimic.cli.settings import int_setting, resolve_device
     from locomimic.rl import distributed
+    from locomimic.utils.config import ConfigError, writable_folder
 
     # every value of the command line is checked here, before an env or a run folder exists
     int_setting("iterations", cfg.iterations, 1)
@@ -63,10 +57,12 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str, resume: tuple[
            base: dict | None) -> Path | None:
     import torch
 
-    from locomimic.cli.common import ConfigError, changed_settings, load_checkpoint_into, make_runner, new_run_dir
+    from locomimic.cli import runners
+    from locomimic.cli.run_config import changed_settings
+    from locomimic.cli.run_folders import new_run_dir
     from locomimic.envs import ManagerBasedRlEnv
     from locomimic.rl import distributed
-    from locomimic.utils.config import cfg_to_dict
+    from locomimic.utils.config import ConfigError, cfg_to_dict
 
     main = distributed.is_main_process()
     agent = resolved["agent_choice"]
@@ -88,13 +84,14 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str, resume: tuple[
         ranks = f" x {distributed.world_size()} ranks" if distributed.is_distributed() else ""
         print(f"[locomimic] task {resolved['task']} | agent {agent} | device {device}{ranks} | run {run_dir}", flush=True)
     try:
-        runner = make_runner(env, resolved["agent"], run_dir if main else None, device, resolved["logger"])
+        runner = runners.build_runner(env, agent, resolved["agent"], run_dir if main else None, device,
+                                      resolved["logger"])
     except ConfigError:
         if not resume and run_dir is not None:  # a new run that never started: nothing to keep
             shutil.rmtree(run_dir)
         raise
     if checkpoint is not None:  # every rank loads it (optimizer state too), so it must be visible to all
-        load_checkpoint_into(runner, checkpoint)  # before config.yaml changes: a foreign file leaves the run as it was
+        runners.load_checkpoint_into(runner, checkpoint)  # before config.yaml changes: a foreign file leaves the run as it was
         changed = changed_settings(base, resolved) if main else []
         if changed:  # the run goes on with the new settings: config.yaml says so, the old one is kept
             stamp = checkpoint.stem.split("_")[-1]
@@ -128,7 +125,7 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str, resume: tuple[
 
 @hydra.main(config_path=str(CONF_DIR), config_name="train", version_base=None)
 def _hydra_main(cfg: DictConfig) -> None:
-    from locomimic.cli.common import ConfigError, report_error
+    from locomimic.utils.config import ConfigError, report_error
 
     hc = HydraConfig.get()
     try:
@@ -142,6 +139,7 @@ def _hydra_main(cfg: DictConfig) -> None:
 def main() -> None:
     from locomimic.utils.config import run_hydra_command
 
+    register_configs()  # agents registered since this module was imported
     run_hydra_command(_hydra_main)  # a command line Hydra refuses exits 2, like the command's own errors
 
 

@@ -124,7 +124,7 @@ class CartpoleEnvCfg(ManagerBasedRlEnvCfg):
 
 
 def cartpole_ppo_cfg() -> dict:
-    """Overrides of the generic PPO config (``conf/agent/ppo.yaml``) for this task."""
+    """Overrides of the generic PPO config (``agents/ppo/config.yaml``) for this task."""
     return {
         "num_steps_per_env": 32,
         "obs_groups": {"actor": ["policy"], "critic": ["policy"]},

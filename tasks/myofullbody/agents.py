@@ -1,4 +1,4 @@
-"""PPO for MyoFullBody tracking: Table 13 of the LocoMimic report, as overrides of ``conf/agent/ppo.yaml``.
+"""PPO for MyoFullBody tracking: Table 13 of the LocoMimic report, as overrides of PPO's defaults (``agents/ppo/config.yaml``).
 
 Table 13 gives: actor and critic 5 x 1024, SiLU, LayerNorm (eps 1e-5); 8192 envs (the env config's
 default); 80 steps per env (a batch of 655 360); 128 mini-batches of 5120; 1 epoch; gamma 0.99; lambda

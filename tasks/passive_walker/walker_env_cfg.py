@@ -104,7 +104,7 @@ class PassiveWalkerEnvCfg(ManagerBasedRlEnvCfg):
 
 
 def walker_ppo_cfg() -> dict:
-    """Overrides of ``conf/agent/ppo.yaml``: the write-up's PPO (gamma 0.99, lambda 0.95, clip 0.2,
+    """Overrides of PPO's defaults (``agents/ppo/config.yaml``): the write-up's PPO (gamma 0.99, lambda 0.95, clip 0.2,
     entropy 0.01, lr 1e-3, 128-step rollouts; rsl-rl's KL-adaptive step size) with a small actor the
     BC policy loads into."""
     return {

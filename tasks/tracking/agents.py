@@ -1,4 +1,5 @@
-"""PPO for G1 tracking: Tables 7 and 8 of the LocoMimic report, as overrides of ``conf/agent/ppo.yaml``.
+"""PPO for G1 tracking: Tables 7 and 8 of the LocoMimic report, as overrides of PPO's defaults
+(``agents/ppo/config.yaml``).
 
 The values are set here even where they equal the generic defaults, so that this file alone reads
 as the report's tables.

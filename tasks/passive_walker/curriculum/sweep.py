@@ -1,6 +1,6 @@
 """Hydra multirun over reward scale x learning rate x network size for BC-seeded walker PPO.
 
-``python -m locomimic.tasks.passive_walker.sweep -m [demos=DEMOS.npz] [axis=v1,v2 ...]`` (grid and
+``python -m locomimic.tasks.passive_walker.curriculum.sweep -m [demos=DEMOS.npz] [axis=v1,v2 ...]`` (grid and
 defaults: ``conf/sweep/passive_walker.yaml``). Each job: BC (MSE) for its network size on the demos,
 BC-seeded PPO for ``iterations``, one deterministic 10 s evaluation, ``result.json`` in the job
 folder. :class:`SweepSummary` (a Hydra callback) gathers them into ``summary.md`` and ``sweep.png``.
@@ -20,10 +20,10 @@ from omegaconf import DictConfig, OmegaConf
 
 import locomimic
 from locomimic.conf import CONF_DIR
-from locomimic.tasks.passive_walker.bc import BcCfg, train_bc
-from locomimic.tasks.passive_walker.demos import Demos, collect
-from locomimic.tasks.passive_walker.evaluation import evaluate, frozen_actor, markdown_table
-from locomimic.tasks.passive_walker.finetune import PpoStageCfg, train_ppo
+from locomimic.tasks.passive_walker.curriculum.bc import BcCfg, train_bc
+from locomimic.tasks.passive_walker.curriculum.demos import Demos, collect
+from locomimic.tasks.passive_walker.curriculum.evaluation import evaluate, frozen_actor, markdown_table
+from locomimic.tasks.passive_walker.curriculum.finetune import PpoStageCfg, train_ppo
 
 COLUMNS = {
     "reward_scale": "Reward scale", "learning_rate": "LR", "net": "Network", "parameters": "Actor params",
@@ -82,7 +82,7 @@ class SweepSummary(Callback):
 
 
 def plot_sweep(rows: list[dict], out_png: Path) -> Path:
-    from locomimic.tasks.passive_walker.plots import plt, save_figure
+    from locomimic.tasks.passive_walker.curriculum.plots import plt, save_figure
 
     fig, ax = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
     for (key, other), a in zip((("reward_scale", "learning_rate"), ("learning_rate", "reward_scale")), ax):

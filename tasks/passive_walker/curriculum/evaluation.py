@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDict
 
+from locomimic.rl import EpisodeStats
+
 Actor = Callable[[TensorDict], torch.Tensor]
 
 
@@ -30,8 +32,8 @@ def progress_weight(env) -> float:
 
 
 @dataclass
-class EpisodeStats:
-    """First episode of each of W worlds from a reset."""
+class WalkerEpisodes:
+    """The first episode of each of W worlds from a reset: a host snapshot, summarised for the tables."""
 
     steps: torch.Tensor  # [W] env steps survived (the full episode when no fall)
     fell: torch.Tensor  # [W] bool
@@ -39,6 +41,14 @@ class EpisodeStats:
     step_dt: float
     episode_steps: int
     """Steps of a full episode: progress per step is distance / episode_steps, so a fall ends progress."""
+
+    @staticmethod
+    def of(stats: EpisodeStats, sl: slice, env) -> WalkerEpisodes:
+        """The first episodes ``stats`` recorded for the worlds ``sl`` (copies, never views); its returns
+        are distances, as the walker's evaluations feed it the reward divided by its weight."""
+        copy = lambda x: x[sl].detach().to("cpu", copy=True)  # noqa: E731
+        return WalkerEpisodes(copy(stats.first_length), copy(stats.first_terminated), copy(stats.first_return),
+                              env.step_dt, env.max_episode_length)
 
     def summary(self) -> dict[str, float]:
         per_step = self.distance / self.episode_steps
@@ -56,34 +66,12 @@ class EpisodeStats:
         return not bool(self.fell.any())
 
 
-class _Tracker:
-    """Per-world first-episode bookkeeping over a set of worlds (no host sync per step)."""
-
-    def __init__(self, n: int, device):
-        self.alive = torch.zeros(n, dtype=torch.bool, device=device)
-        self.steps = torch.zeros(n, dtype=torch.long, device=device)
-        self.fell = torch.zeros(n, dtype=torch.bool, device=device)
-        self.distance = torch.zeros(n, device=device)
-
-    def start(self, mask: torch.Tensor) -> None:
-        self.alive |= mask
-        self.steps.masked_fill_(mask, 0)
-        self.fell &= ~mask
-        self.distance.masked_fill_(mask, 0.0)
-
-    def update(self, progress: torch.Tensor, terminated: torch.Tensor, truncated: torch.Tensor) -> None:
-        a = self.alive
-        self.distance += torch.where(a, progress, torch.zeros_like(progress))
-        self.steps += a.long()
-        self.fell |= a & terminated
-        self.alive = a & ~(terminated | truncated)
-
-    def stats(self, sl: slice, env) -> EpisodeStats:
-        copy = lambda x: x[sl].detach().to("cpu", copy=True)  # noqa: E731  (a snapshot, never a view)
-        return EpisodeStats(copy(self.steps), copy(self.fell), copy(self.distance), env.step_dt, env.max_episode_length)
+def _first_episodes(env) -> EpisodeStats:
+    """Per-world first-episode bookkeeping over all worlds of ``env`` (no host sync per step)."""
+    return EpisodeStats(env.num_envs, env.device, record_first=True)
 
 
-def evaluate(env, actors: dict[str, Actor], seed: int = 0, on_step: Callable | None = None) -> dict[str, EpisodeStats]:
+def evaluate(env, actors: dict[str, Actor], seed: int = 0, on_step: Callable | None = None) -> dict[str, WalkerEpisodes]:
     """One deterministic episode per world, from a seeded reset; the worlds are split into equal
     blocks, one per actor (in ``actors`` order). ``on_step(env)`` runs after every env step."""
     n, k = env.num_envs, len(actors)
@@ -92,17 +80,17 @@ def evaluate(env, actors: dict[str, Actor], seed: int = 0, on_step: Callable | N
     w = n // k
     env.eval_mode()
     obs, _ = env.reset(seed=seed)
-    tracker = _Tracker(n, env.device)
-    tracker.start(torch.ones(n, dtype=torch.bool, device=env.device))
+    stats = _first_episodes(env)
+    stats.start(torch.ones(n, dtype=torch.bool, device=env.device))
     scale = progress_weight(env)
     with torch.inference_mode():
         for _ in range(env.max_episode_length):
             action = torch.cat([actor(obs[i * w : (i + 1) * w]) for i, actor in enumerate(actors.values())])
             obs, reward, terminated, truncated, _ = env.step(action)
-            tracker.update(reward / scale, terminated, truncated)
+            stats.update(reward / scale, terminated | truncated, terminated)
             if on_step is not None:
                 on_step(env)
-    return {name: tracker.stats(slice(i * w, (i + 1) * w), env) for i, name in enumerate(actors)}
+    return {name: WalkerEpisodes.of(stats, slice(i * w, (i + 1) * w), env) for i, name in enumerate(actors)}
 
 
 def frozen_actor(policy) -> Actor:
@@ -143,7 +131,7 @@ class RideAlongEval:
 
     :meth:`maybe_start` (once per iteration) gives a free group a frozen copy of the policy; the
     group's worlds are timed out at the next step, run one full episode each, and the group's
-    :class:`EpisodeStats` land in :attr:`results` as ``(iteration, stats)``. The learner gets the
+    :class:`WalkerEpisodes` land in :attr:`results` as ``(iteration, episodes)``. The learner gets the
     training worlds' slices of every output; only ``extras["log"]`` (the managers' episode
     averages, for logging) still covers all worlds.
     """
@@ -159,15 +147,15 @@ class RideAlongEval:
         self._actors: list[Actor | None] = [None] * num_groups
         self._iteration = [-1] * num_groups
         self._pending = [False] * num_groups
-        self._tracker = _Tracker(env.num_envs, env.device)
-        self.results: list[tuple[int, EpisodeStats]] = []
+        self._stats = _first_episodes(env)
+        self.results: list[tuple[int, WalkerEpisodes]] = []
         self._scale = progress_weight(env)
 
     def train_view(self) -> _TrainView:
         return _TrainView(self)
 
     def on_reset(self) -> None:
-        self._tracker = _Tracker(self.env.num_envs, self.env.device)
+        self._stats = _first_episodes(self.env)
         self._actors = [None] * len(self.groups)
 
     def maybe_start(self, iteration: int, policy: torch.nn.Module) -> bool:
@@ -193,12 +181,12 @@ class RideAlongEval:
             for sl, actor in zip(self.groups, self._actors):
                 parts.append(actor(obs[sl]) if actor is not None else torch.zeros(sl.stop - sl.start, action.shape[1], device=action.device))
         obs, reward, terminated, truncated, extras = env.step(torch.cat(parts))
-        self._tracker.update(reward / self._scale, terminated, truncated)
+        self._stats.update(reward / self._scale, terminated | truncated, terminated)
         for g, sl in enumerate(self.groups):
             if self._pending[g]:  # the forced time-out just reset these worlds: their episode starts now
                 mask = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
                 mask[sl] = True
-                self._tracker.start(mask)
+                self._stats.start(mask)
                 self._pending[g] = False
         extras = {**extras, "time_outs": extras["time_outs"][:n]}
         return obs[:n], reward[:n], terminated[:n], truncated[:n], extras
@@ -206,13 +194,13 @@ class RideAlongEval:
     def _collect_finished(self) -> None:
         """Move the groups whose episode is over (one host sync per group) to :attr:`results`."""
         for g, sl in enumerate(self.groups):
-            if self._actors[g] is None or self._pending[g] or bool(self._tracker.alive[sl].any()):
+            if self._actors[g] is None or self._pending[g] or bool(self._stats.recording[sl].any()):
                 continue
-            self.results.append((self._iteration[g], self._tracker.stats(sl, self.env)))
+            self.results.append((self._iteration[g], WalkerEpisodes.of(self._stats, sl, self.env)))
             self._actors[g] = None
         self.results.sort(key=lambda r: r[0])
 
-    def finish(self) -> list[tuple[int, EpisodeStats]]:
+    def finish(self) -> list[tuple[int, WalkerEpisodes]]:
         """The completed evaluations (running ones are dropped)."""
         self._collect_finished()
         return self.results

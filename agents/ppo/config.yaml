@@ -1,6 +1,6 @@
-# rsl-rl OnPolicyRunner configuration (rsl-rl-lib 5.5). Tasks register overrides of these values;
+# PPO's defaults (agent=ppo): rsl-rl OnPolicyRunner configuration (rsl-rl-lib 5.5), plus save_interval,
+# log_interval and clip_actions of locomimic's PpoRunner. Tasks register overrides of these values;
 # command-line overrides (agent.algorithm.learning_rate=3e-4) win over both.
-runner: ppo
 num_steps_per_env: 24
 save_interval: 50
 log_interval: 1

@@ -24,11 +24,11 @@ from omegaconf import OmegaConf
 
 import locomimic
 from locomimic.robots.passive_walker import ACTION_JOINT_NAMES, ACTION_LIMITS, WALKER_ACTUATORS
-from locomimic.tasks.passive_walker.bc import BcCfg, BcPolicy, compare_losses
-from locomimic.tasks.passive_walker.demos import collect
-from locomimic.tasks.passive_walker.evaluation import evaluate, frozen_actor, markdown_table
-from locomimic.tasks.passive_walker.finetune import PpoRun, PpoStageCfg, train_ppo
-from locomimic.tasks.passive_walker.plots import plot_gait, plot_ppo_curves
+from locomimic.tasks.passive_walker.curriculum.bc import BcCfg, BcPolicy, compare_losses
+from locomimic.tasks.passive_walker.curriculum.demos import collect
+from locomimic.tasks.passive_walker.curriculum.evaluation import evaluate, frozen_actor, markdown_table
+from locomimic.tasks.passive_walker.curriculum.finetune import PpoRun, PpoStageCfg, train_ppo
+from locomimic.tasks.passive_walker.curriculum.plots import plot_gait, plot_ppo_curves
 
 PPO_COLUMNS = {
     "label": "Run", "seeds": "Seeds", "steps_to_stable": "Env steps to first stable gait",

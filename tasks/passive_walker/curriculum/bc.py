@@ -23,7 +23,7 @@ from rsl_rl.modules import MLP, EmpiricalNormalization
 from torch import nn
 
 from locomimic.rl import load_checkpoint, save_checkpoint
-from locomimic.tasks.passive_walker.demos import Demos
+from locomimic.tasks.passive_walker.curriculum.demos import Demos
 
 HUBER_DELTA = 0.05
 """Huber threshold [rad / m]: quadratic below, linear above."""
@@ -154,8 +154,8 @@ def compare_losses(demos: Demos, make_env, out_dir: str | Path, cfg: BcCfg | Non
 
     Returns the table rows (dicts with the ``BC_COLUMNS`` keys).
     """
-    from locomimic.tasks.passive_walker.evaluation import evaluate, markdown_table
-    from locomimic.tasks.passive_walker.plots import plot_bc_curves
+    from locomimic.tasks.passive_walker.curriculum.evaluation import evaluate, markdown_table
+    from locomimic.tasks.passive_walker.curriculum.plots import plot_bc_curves
 
     cfg = cfg or BcCfg()
     out = Path(out_dir)

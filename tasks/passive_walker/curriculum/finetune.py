@@ -17,10 +17,10 @@ from pathlib import Path
 import torch
 from omegaconf import OmegaConf
 
+from locomimic.agents.ppo import ppo_config
 from locomimic.agents.ppo.imitation import ImitationPpoRunner
-from locomimic.conf import CONF_DIR
 from locomimic.envs import ManagerBasedRlEnv
-from locomimic.tasks.passive_walker.evaluation import EpisodeStats, RideAlongEval
+from locomimic.tasks.passive_walker.curriculum.evaluation import RideAlongEval, WalkerEpisodes
 from locomimic.tasks.passive_walker.walker_env_cfg import PassiveWalkerEnvCfg, walker_ppo_cfg
 
 
@@ -56,7 +56,7 @@ class PpoStageCfg:
 
 
 def ppo_agent_cfg(cfg: PpoStageCfg, bc_seeded: bool) -> dict:
-    """``conf/agent/ppo.yaml`` < the task's ``walker_ppo_cfg`` < this stage's fields."""
+    """PPO's defaults (``agents/ppo/config.yaml``) < the task's ``walker_ppo_cfg`` < this stage's fields."""
     stage = {
         "actor": {"hidden_dims": list(cfg.hidden_dims), "distribution_cfg": {"init_std": cfg.init_std}},
         "critic": {"hidden_dims": list(cfg.hidden_dims)},
@@ -68,18 +68,15 @@ def ppo_agent_cfg(cfg: PpoStageCfg, bc_seeded: bool) -> dict:
             "critic_warmup_iterations": cfg.critic_warmup_iterations if bc_seeded else 0,
         },
     }
-    base = OmegaConf.load(CONF_DIR / "agent" / "ppo.yaml")
-    merged = OmegaConf.merge(base, walker_ppo_cfg(), stage, cfg.agent_overrides)
-    agent = OmegaConf.to_container(merged)
-    agent.pop("runner", None)
-    return agent
+    merged = OmegaConf.merge(ppo_config(), walker_ppo_cfg(), stage, cfg.agent_overrides)
+    return OmegaConf.to_container(merged)
 
 
 @dataclass
 class PpoRun:
     label: str
     runner: ImitationPpoRunner
-    evals: list[tuple[int, EpisodeStats]]
+    evals: list[tuple[int, WalkerEpisodes]]
     steps_per_iteration: int
     wall_s: float
     agent_cfg: dict
