@@ -129,3 +129,14 @@ def test_renders_the_retargeted_clip(walk, tmp_path):
     out = render_clip(walk, tmp_path / "first.png", width=96, height=72, frames=[0])
     image = np.asarray(Image.open(out))
     assert image.shape == (72, 96, 3) and image.std() > 10
+
+
+def test_motion_cli_retargets_and_checks(g1_walk, tmp_path, capsys):
+    from locomimic.cli.motion import main
+
+    g1_path = save_npz(g1_walk, tmp_path / "walk.npz")
+    assert main(["retarget", str(g1_path)]) == 0
+    out = tmp_path / "walk_myofullbody.npz"
+    assert f"wrote {out}: 101 frames at 50 fps" in capsys.readouterr().out
+    assert main(["info", str(out)]) == 0
+    assert "forward kinematics of the MyoFullBody on 5 frames agrees with 101 stored bodies" in capsys.readouterr().out
