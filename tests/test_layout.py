@@ -155,3 +155,26 @@ def test_every_package_and_its_data_files_are_installed():
         rel = path.relative_to(folders[pkg]).as_posix()
         patterns = [*globs.get("*", []), *globs.get(pkg, [])]
         assert any(fnmatch.fnmatch(rel, g) and rel.count("/") == g.count("/") for g in patterns), (path, pkg, patterns)
+
+
+def _is_dataclass(node: ast.ClassDef) -> bool:
+    return any(isinstance(d, ast.Name) and d.id == "dataclass"
+               or isinstance(d, ast.Call) and getattr(d.func, "id", None) == "dataclass" for d in node.decorator_list)
+
+
+def test_every_config_field_has_a_docstring():
+    """Each field of a ``*Cfg`` dataclass is followed by its docstring (what it is, its unit, its choices)."""
+    fields, missing = 0, []
+    for path in _modules().values():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not (isinstance(node, ast.ClassDef) and node.name.endswith("Cfg") and _is_dataclass(node)):
+                continue
+            for i, stmt in enumerate(node.body):
+                if isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name):
+                    fields += 1
+                    after = node.body[i + 1] if i + 1 < len(node.body) else None
+                    if not (isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
+                            and isinstance(after.value.value, str)):
+                        missing.append(f"{path.relative_to(REPO)}:{stmt.lineno} {node.name}.{stmt.target.id}")
+    assert fields > 200, fields  # the walk found the configs
+    assert not missing, "config fields without a docstring:\n" + "\n".join(missing)

@@ -98,12 +98,15 @@ class MuscleExcitationAction:
 @dataclass(kw_only=True)
 class MuscleExcitationActionCfg(ActionTermCfg):
     class_type: type = MuscleExcitationAction
+    """The action term this config builds."""
     muscle_names: tuple[str, ...] = (".*",)
     """Regexes (full match) of the actuators driven; only muscles among them are."""
     scale: float = 1.0
+    """Excitation per unit of action."""
     offset: float = 0.0
     """``excitation = clip(offset + scale * action, *excitation_range)``."""
     excitation_range: tuple[float, float] = (0.0, 1.0)
+    """Clip of the excitations: MuJoCo's muscles take [0, 1]."""
 
 
 # ---------------------------------------------------------------------- observations
@@ -221,3 +224,4 @@ class MyoMotionCommand(MotionCommand):
 @dataclass(kw_only=True)
 class MyoMotionCommandCfg(MotionCommandCfg):
     class_type: type = MyoMotionCommand
+    """The G1 motion command, resets passed through the body's joint couplings."""

@@ -116,11 +116,15 @@ class MyoFullBodyTrackingEnvCfg(ManagerBasedRlEnvCfg):
     motion_file: str | list[str] | None = None
     """MyoFullBody motion clip(s) (NPZ); None: the embedded G1 walk retargeted (made and cached on first use)."""
     scene: SceneCfg = field(default_factory=lambda: SceneCfg(num_envs=8192, entities={"robot": mf.entity_cfg()}))
+    """8192 worlds of the body (the report's); its variant's entity config."""
     sim: SimulationCfg = field(
         default_factory=lambda: SimulationCfg(timestep=TIMESTEP, iterations=4, ls_iterations=8, nconmax=96, njmax=768)
     )
+    """MuscleMimic's MJX solver: dt 2 ms, Newton 4 iterations / 8 line-search, 96 contacts, 768 rows."""
     decimation: int = DECIMATION
+    """5 substeps a policy step: 100 Hz."""
     episode_length_s: float = 10.0
+    """1000 policy steps: the report's truncation."""
     commands: dict[str, CommandTermCfg | None] = field(
         default_factory=lambda: {
             COMMAND: mmdp.MyoMotionCommandCfg(
@@ -129,8 +133,11 @@ class MyoFullBodyTrackingEnvCfg(ManagerBasedRlEnvCfg):
             )
         }
     )
+    """The motion command: half the G1's joint noise, no velocity noise."""
     observations: dict[str, ObservationGroupCfg | None] = field(default_factory=tracking_observations)
+    """Tracking observations plus muscle activation, length, velocity and force (actor and critic)."""
     actions: dict = field(default_factory=lambda: {"muscles": mmdp.MuscleExcitationActionCfg()})
+    """One excitation per muscle, in [0, 1]."""
     rewards: dict[str, RewardTermCfg | None] = field(
         default_factory=lambda: {
             # MuscleMimic's MimicReward (conf_fullbody.yaml): weight, then std = 1 / sqrt(its exponent)
@@ -145,6 +152,7 @@ class MyoFullBodyTrackingEnvCfg(ManagerBasedRlEnvCfg):
             "muscle_activation": RewardTermCfg(func=mmdp.muscle_activation_l2, weight=_per_step(-0.1)),
         }
     )
+    """MuscleMimic's tracking kernels (per-step weights over dt) and an activation penalty."""
     terminations: dict[str, TerminationTermCfg | None] = field(
         default_factory=lambda: {
             "time_out": TerminationTermCfg(func=mdp.time_out, time_out=True),
@@ -156,9 +164,11 @@ class MyoFullBodyTrackingEnvCfg(ManagerBasedRlEnvCfg):
             ),
         }
     )
+    """The G1 task's: anchor height and tilt, ankle / wrist height, the time limit."""
     events: dict[str, EventTermCfg | None] = field(
         default_factory=lambda: {"check_observation_dims": _check_dims("locked_fingers")}
     )
+    """Stops the first reset if the observation widths differ from the documented ones."""
 
 
 def myofullbody_tracking_cfg(variant: mf.Variant = "locked_fingers") -> MyoFullBodyTrackingEnvCfg:

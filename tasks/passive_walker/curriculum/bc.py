@@ -43,12 +43,15 @@ class BcCfg:
     activation: str = "elu"
     """rsl-rl activation name; must match the PPO actor's."""
     epochs: int = 30
+    """Passes over the training demos."""
     batch_size: int = 256
+    """Pairs per Adam step."""
     learning_rate: float = 1e-3
     """Adam step size, decayed by cosine to 0 over the epochs."""
     heldout_fraction: float = 0.2
     """Fraction of the demo worlds (whole trajectories) kept out of training."""
     seed: int = 0
+    """Seed of the split, the initial weights and the batches."""
 
     def __post_init__(self) -> None:
         if not 0.0 < self.heldout_fraction < 1.0:

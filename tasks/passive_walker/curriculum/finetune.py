@@ -29,21 +29,27 @@ class PpoStageCfg:
     num_envs: int = 256
     """Training worlds (on a CPU about 1.3x the step cost of 128 worlds for 2x the samples)."""
     iterations: int = 24
+    """PPO iterations of each run (BC-seeded and from scratch)."""
     imitation_coef: float = 1.0
     """beta at iteration 0 of a BC-seeded run (scratch runs use 0)."""
     anneal_iterations: int = 16
+    """Iterations over which the imitation weight falls to 0."""
     schedule: str = "linear"
+    """The imitation weight's schedule: ``linear`` or ``exponential``."""
     critic_warmup_iterations: int = 2
     """BC-seeded runs: iterations that fit the critic before the actor moves."""
     freeze_bc_normalizer: bool = True
+    """BC-seeded runs keep the BC policy's observation statistics instead of updating them."""
     init_std: float = 0.1
     """Initial action noise std of the actor [rad / m], the same for both runs."""
     reward_scale: float = 1.0
     """Weight of the progress reward."""
     learning_rate: float = 1e-3
+    """Adam step size (the initial one under the adaptive schedule)."""
     lr_schedule: str = "adaptive"
     """rsl-rl's ``adaptive`` (KL-targeted step size) or ``fixed``."""
     hidden_dims: tuple[int, ...] = (96, 96)
+    """Actor and critic hidden layers; the actor's must match the BC policy's."""
     episode_length_s: float = 10.0
     """Training and evaluation episode length (shorter only for smoke tests)."""
     eval_worlds: int = 8
@@ -51,6 +57,7 @@ class PpoStageCfg:
     eval_interval: int = 2
     """Start an evaluation every this many iterations."""
     seed: int = 0
+    """Seed of the envs and runners."""
     agent_overrides: dict = field(default_factory=dict)
     """Further overrides of the PPO dict (rsl-rl format), applied last."""
 
