@@ -20,7 +20,7 @@ register_task(
     MyoFullBodyTrackingEnvCfg,
     agents={"ppo": myofullbody_ppo_cfg},
     description="MyoFullBody, fingers locked (354 muscles), tracks a clip (default: the retargeted walk); "
-    "actor 2113, critic 2266.",
+    "actor 2113, critic 2266 (the report's 2418: docs/musculoskeletal.md).",
     agent_env=OFF_POLICY_ENV,
 )
 register_task(
