@@ -71,8 +71,6 @@ bench)  # BENCH_ITEMS picks and orders the items (default: all)
           --json "$RES/env_g1_4096_eager.json"
       bench 90 env --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --repeats 3 --set capture_step=true \
           --json "$RES/env_g1_4096_graph.json"
-      # without the step-graph tests, a recorded step that benched is what the runs after it use
-      [ -s "$RES/env_g1_4096_graph.json" ] && [ ! -f /root/step_graph_ok ] && touch /root/step_graph_ok
       bench 60 sim --task Tracking-Flat-G1 --num-envs 4096 --steps 50 --json "$RES/sim_g1_4096.json" ;;
     ppo)
       step "G1 tracking: PPO iteration, 4096 envs"

@@ -70,8 +70,8 @@ class PipelineSpec:
 _TASKS: dict[str, TaskSpec] = {}
 _AGENTS: dict[str, AgentSpec] = {}
 _PIPELINES: dict[str, PipelineSpec] = {}
-_discovered = False
-_agents_discovered = False
+_discovered: set[str] = set()
+"""The entry-point groups loaded so far (each once per process)."""
 
 
 def register_task(
@@ -102,7 +102,11 @@ def register_pipeline(name: str, task: str, run: Callable[[Any, Path, bool], dic
     _PIPELINES[name] = PipelineSpec(name, task, run, summarize, Path(config), quick, description)
 
 
-def _load_group(group: str) -> None:
+def _discover(group: str) -> None:
+    """Load the entry points of ``group`` once: one broken plugin warns and leaves the others registered."""
+    if group in _discovered:
+        return
+    _discovered.add(group)
     for ep in entry_points(group=group):
         try:
             obj = ep.load()
@@ -113,21 +117,13 @@ def _load_group(group: str) -> None:
             obj()
 
 
-def _discover() -> None:
-    global _discovered
-    if not _discovered:
-        _discovered = True
-        _load_group(TASK_GROUP)
+def _names(registry: dict, group: str) -> list[str]:
+    _discover(group)
+    return sorted(registry)
 
 
-def _discover_agents() -> None:
-    global _agents_discovered
-    if not _agents_discovered:
-        _agents_discovered = True
-        _load_group(AGENT_GROUP)
-
-
-def _lookup(kind: str, name: str, registry: dict) -> Any:
+def _lookup(kind: str, name: str, registry: dict, group: str) -> Any:
+    _discover(group)
     if name not in registry:
         close = difflib.get_close_matches(name, list(registry), n=3)
         hint = f"; did you mean {close}?" if close else ""
@@ -136,33 +132,27 @@ def _lookup(kind: str, name: str, registry: dict) -> Any:
 
 
 def list_tasks() -> list[str]:
-    _discover()
-    return sorted(_TASKS)
+    return _names(_TASKS, TASK_GROUP)
 
 
 def get_task(name: str) -> TaskSpec:
-    _discover()
-    return _lookup("task", name, _TASKS)
+    return _lookup("task", name, _TASKS, TASK_GROUP)
 
 
 def list_agents() -> list[str]:
-    _discover_agents()
-    return sorted(_AGENTS)
+    return _names(_AGENTS, AGENT_GROUP)
 
 
 def get_agent(name: str) -> AgentSpec:
-    _discover_agents()
-    return _lookup("agent", name, _AGENTS)
+    return _lookup("agent", name, _AGENTS, AGENT_GROUP)
 
 
-def list_pipelines() -> list[str]:
-    _discover()
-    return sorted(_PIPELINES)
+def list_pipelines() -> list[str]:  # pipelines are registered by task packages
+    return _names(_PIPELINES, TASK_GROUP)
 
 
 def get_pipeline(name: str) -> PipelineSpec:
-    _discover()
-    return _lookup("pipeline", name, _PIPELINES)
+    return _lookup("pipeline", name, _PIPELINES, TASK_GROUP)
 
 
 def agent_config(agent: str, task: str | None = None, base: dict | None = None) -> dict:

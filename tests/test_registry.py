@@ -39,7 +39,7 @@ def test_entry_point_discovery_of_the_tutorial_package(tmp_path, monkeypatch):
     (dist / "entry_points.txt").write_text("[locomimic.tasks]\nmy_tasks = my_tasks\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.syspath_prepend(str(EXAMPLE))
-    monkeypatch.setattr(registry, "_discovered", False)
+    monkeypatch.setattr(registry, "_discovered", set())
     sys.modules.pop("my_tasks", None)
     assert "Pendulum-Hold" in locomimic.list_tasks()
     env = locomimic.make("Pendulum-Hold", num_envs=2)
@@ -54,7 +54,7 @@ def test_broken_plugin_warns_and_keeps_other_tasks(tmp_path, monkeypatch):
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: broken\nVersion: 0.1\n")
     (dist / "entry_points.txt").write_text("[locomimic.tasks]\nbroken = no_such_module_xyz\n")
     monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setattr(registry, "_discovered", False)
+    monkeypatch.setattr(registry, "_discovered", set())
     with pytest.warns(UserWarning, match="no_such_module_xyz"):
         names = locomimic.list_tasks()
     assert "Cartpole" in names
@@ -199,7 +199,7 @@ def test_a_third_party_agent_trains_through_locomimic_train(tmp_path, monkeypatc
 
     monkeypatch.syspath_prepend(str(package))
     monkeypatch.setattr(registry, "_AGENTS", dict(registry._AGENTS))  # the toy agent leaves with the test
-    monkeypatch.setattr(registry, "_agents_discovered", False)
+    monkeypatch.setattr(registry, "_discovered", set())
     monkeypatch.delitem(sys.modules, "toy_agents", raising=False)
     env, runner, _ = load_run(run, device="cpu", num_envs=2)
     assert type(runner).__name__ == "ToyRunner" and runner.current_iteration == 3

@@ -72,8 +72,8 @@ class EpisodeStats:
         self.length += 1
         if self.record_first:
             first = self.recording & done
-            self.first_return = torch.where(first, self.ret, self.first_return)
-            self.first_length = torch.where(first, self.length, self.first_length)
+            torch.where(first, self.ret, self.first_return, out=self.first_return)  # in place: no allocation per step
+            torch.where(first, self.length, self.first_length, out=self.first_length)
             self.first_terminated |= first & terminated
             self.recording &= ~done
         d = done.float()
