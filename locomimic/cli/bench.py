@@ -118,34 +118,35 @@ def bench_env(args) -> dict:
 
 def _make_runner(args, env):
     """The ``--agent``'s runner (registered; default: the bench's name) with the task's defaults for it and
-    the ``--agent-set`` overrides (dotted keys, e.g. ``algorithm.learning_rate``); it writes nothing."""
+    the ``--agent-set`` overrides (dotted keys, e.g. ``algorithm.learning_rate``), and that config (a dict);
+    the runner writes nothing."""
     from omegaconf import OmegaConf
 
     from locomimic.cli.runners import build_runner
     from locomimic.registry import agent_config
 
-    cfg = OmegaConf.create(agent_config(args.agent, args.model))
+    node = OmegaConf.create(agent_config(args.agent, args.model))
     for key, value in args.agent_overrides.items():  # a key the agent does not know: its runner refuses it
-        OmegaConf.update(cfg, key, value, merge=True)
-    return build_runner(env, args.agent, OmegaConf.to_container(cfg), None, str(env.device), {"backend": "none"})
+        OmegaConf.update(node, key, value, merge=True)
+    cfg = OmegaConf.to_container(node)
+    return build_runner(env, args.agent, cfg, None, str(env.device), {"backend": "none"}), cfg
 
 
-def _config_fields(runner, args, *names: str):
-    """The runner config's fields ``names`` that the bench reads; a config without them fails naming them."""
+def _config_fields(cfg: dict, args, *names: str):
+    """The agent config's values of ``names`` that the bench reads; a config without them fails naming them."""
     from locomimic.utils.config import ConfigError
 
-    cfg = getattr(runner, "cfg", None)
-    missing = [n for n in names if not hasattr(cfg, n)]
+    missing = [n for n in names if n not in cfg]
     if missing:
-        raise ConfigError(f"--agent {args.agent}: the {args.bench} bench reads {', '.join(names)} of the runner's "
-                          f"config, and {type(runner).__name__}.cfg has no {', '.join(missing)}")
-    return [getattr(cfg, n) for n in names]
+        raise ConfigError(f"--agent {args.agent}: the {args.bench} bench reads {', '.join(names)} of the agent's "
+                          f"config, which has no {', '.join(missing)}")
+    return [cfg[n] for n in names]
 
 
 def bench_ppo(args) -> dict:
     """Seconds per on-policy iteration split into collection (``collect``) and learning (``update``)."""
     env = _make_env(args.model, args.num_envs, args.device, args.overrides)
-    runner = _make_runner(args, env)
+    runner, _ = _make_runner(args, env)
     runner.learn(1)  # warm-up (and the policy in training mode)
     collect, learn = [], []
     for _ in range(args.repeats):  # an update consumes the rollout of the collect before it
@@ -165,9 +166,9 @@ def bench_sac(args) -> dict:
     buffer holds ``learning_starts`` iterations, so the update figure is the steady state of training.
     """
     env = _make_env(args.model, args.num_envs, args.device, args.overrides)
-    runner = _make_runner(args, env)
+    runner, cfg = _make_runner(args, env)
     starts, steps, updates, batch = _config_fields(
-        runner, args, "learning_starts", "num_steps_per_iteration", "num_updates_per_iteration", "batch_size")
+        cfg, args, "learning_starts", "num_steps_per_iteration", "num_updates_per_iteration", "batch_size")
     runner.learn(starts + 2)  # fill the buffer; the first updates allocate and warm up
     collect = _time_blocks(runner.collect, args.steps, args.repeats, env.device)
     update = _time_blocks(runner.update, args.steps, args.repeats, env.device)
@@ -182,9 +183,9 @@ def bench_sac(args) -> dict:
 def bench_tdmpc2(args) -> dict:
     """TD-MPC2: planning latency per env step (MPPI over all envs), env steps/s of collection, updates/s."""
     env = _make_env(args.model, args.num_envs, args.device, args.overrides)
-    runner = _make_runner(args, env)
+    runner, cfg = _make_runner(args, env)
     seed_iterations, updates, batch = _config_fields(
-        runner, args, "seed_iterations", "updates_per_collect", "batch_size")
+        cfg, args, "seed_iterations", "updates_per_collect", "batch_size")
     runner.learn(seed_iterations + 2)  # random seed phase, then planned steps and updates warm up
     runner.act(env.obs, deterministic=False)  # the planner of ``act`` is made on its first call
     plan = _time_blocks(lambda: runner.act(env.obs, deterministic=False), args.steps, args.repeats, env.device)
