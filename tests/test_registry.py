@@ -148,7 +148,7 @@ class ToyRunner:
         state = load_checkpoint(path, required=("policy", "iter"), kind="toy agent")
         self.policy.load_state_dict(state["policy"])
         self.current_iteration = state["iter"]
-        self.metrics.resume_clock(state["elapsed_s"])
+        self.metrics.resume(self.current_iteration, state["elapsed_s"])
 
     def export_onnx(self, path, metadata=None):
         return export_policy(self.policy, self.policy.in_features, path, env=self.env, metadata=metadata,

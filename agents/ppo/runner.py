@@ -16,6 +16,7 @@ from locomimic.envs import ManagerBasedRlEnv, RslRlVecEnv
 from locomimic.export import export_policy
 from locomimic.rl import EpisodeStats, Iteration, MetricLogger, distributed, load_checkpoint, save_checkpoint
 from locomimic.rl import training_iterations
+from locomimic.rl.checkpoint import signature
 
 
 def _writer_cfg(backend: str, project: str) -> str | dict:
@@ -55,7 +56,8 @@ class PpoRunner(OnPolicyRunner):
         # rsl-rl prints the networks while building them: once is enough.
         with contextlib.nullcontext() if main else contextlib.redirect_stdout(io.StringIO()):
             super().__init__(RslRlVecEnv(env, cfg.pop("clip_actions", None)), cfg, writer_dir, device)
-        self.logger.init_logging_writer()
+        self.logger.writer = None  # made by the first learn(): a run that fails to load its checkpoint stays as it was
+        self._resumed_at: int | None = None
         self.stats = EpisodeStats(env.num_envs, env.device, env.nan_resets)
         self.log_dir = Path(log_dir) if log_dir else None
         # metrics.jsonl as every locomimic runner writes it (rsl-rl's TensorBoard means run over 100 episodes)
@@ -89,12 +91,26 @@ class PpoRunner(OnPolicyRunner):
         env, alg = self.env, self.alg
         if init_at_random_ep_len:
             env.episode_length_buf = torch.randint_like(env.episode_length_buf, high=int(env.max_episode_length))
+        if self.logger.writer is None and self.logger.log_dir is not None:
+            self._open_writer()
         self._obs = env.get_observations().to(self.device)
         alg.train_mode()
         if self.is_distributed:
             alg.broadcast_parameters()  # actor, critic and their normalisers from rank 0
         for step in training_iterations(self, num_iterations, deadline, self.log_every, self.cfg["save_interval"]):
             self._iteration(step)
+
+    def _open_writer(self) -> None:
+        """rsl-rl's writer; on a resumed run, TensorBoard hides the events past the checkpoint (rsl-rl logs
+        iteration index ``it`` as the step, so a checkpoint at ``k`` keeps steps ``0 .. k-1``)."""
+        self.logger.init_logging_writer()
+        from torch.utils.tensorboard import SummaryWriter
+
+        if self._resumed_at is not None and isinstance(self.logger.writer, SummaryWriter):
+            from tensorboard.compat.proto.event_pb2 import Event, SessionLog
+
+            start = SessionLog(status=SessionLog.START)
+            self.logger.writer.file_writer.add_event(Event(step=self._resumed_at, session_log=start))
 
     def collect(self) -> None:
         """One iteration's rollout: ``num_steps_per_env`` steps of every env into rsl-rl's storage."""
@@ -156,12 +172,13 @@ class PpoRunner(OnPolicyRunner):
         state["iter"] = self.current_learning_iteration
         state["elapsed_s"] = self.metrics.elapsed_s
         state["infos"] = infos
-        save_checkpoint(state, path)
+        save_checkpoint(state, path, sig=signature("ppo", self.lm_env))
         self.logger.save_model(str(path), self.current_learning_iteration)
 
     def load(self, path: str | Path, load_cfg: dict | None = None, strict: bool = True, map_location=None) -> dict:
         state = load_checkpoint(path, map_location=map_location or self.device, kind="locomimic PPO",
-                                required=("actor_state_dict", "critic_state_dict", "iter"))
+                                required=("actor_state_dict", "critic_state_dict", "iter"),
+                                sig=signature("ppo", self.lm_env))
         if load_cfg is None and "optimizer_state_dict" not in state:  # a slim checkpoint: weights only
             load_cfg = {"actor": True, "critic": True, "optimizer": False, "iteration": True, "rnd": True}
         try:
@@ -169,8 +186,8 @@ class PpoRunner(OnPolicyRunner):
         except RuntimeError as e:  # torch's long list of mismatched tensors: its first line is enough
             raise ValueError(f"checkpoint {path} does not fit this PPO config / env: {str(e).splitlines()[0]}") from e
         if loaded:
-            self.current_learning_iteration = state["iter"]
-            self.metrics.resume_clock(state.get("elapsed_s", 0.0))
+            self.current_learning_iteration = self._resumed_at = state["iter"]
+            self.metrics.resume(self.current_learning_iteration, state.get("elapsed_s", 0.0))
         return state.get("infos")
 
     def act(self, obs: TensorDict, deterministic: bool = True) -> torch.Tensor:

@@ -31,6 +31,7 @@ from locomimic.rl import (
     save_checkpoint,
     training_iterations,
 )
+from locomimic.rl.checkpoint import signature
 
 
 class SacRunner:
@@ -139,6 +140,11 @@ class SacRunner:
                 self.logger.progress(step.index, step.end, values | window.pop())
 
     # --- checkpoints ---
+    @property
+    def signature(self) -> dict:
+        """What a checkpoint must match to load (:func:`locomimic.rl.checkpoint.signature`)."""
+        return signature("meansac" if self.cfg.mean_q else "sac", self.env)
+
     def save(self, path: str | Path) -> None:
         state = {
             "iteration": self.current_iteration,
@@ -147,11 +153,11 @@ class SacRunner:
             "algorithm": self.alg.training_state(),
             "generator": self.generator.get_state(),
         }
-        save_checkpoint(state, path)
+        save_checkpoint(state, path, sig=self.signature)
 
     def load(self, path: str | Path) -> None:
         state = load_checkpoint(path, map_location=self.device, kind="locomimic SAC",
-                                required=("iteration", "algorithm", "generator"))
+                                required=("iteration", "algorithm", "generator"), sig=self.signature)
         try:
             self.alg.load_training_state(state["algorithm"])
         except (KeyError, RuntimeError) as e:
@@ -159,7 +165,7 @@ class SacRunner:
         if distributed.is_main_process():  # the saved stream is rank 0's: the others keep their own
             self.generator.set_state(state["generator"].cpu())  # generator states are CPU byte tensors
         self.current_iteration = int(state["iteration"])
-        self.logger.resume_clock(state.get("elapsed_s", 0.0))
+        self.logger.resume(self.current_iteration, state.get("elapsed_s", 0.0))
 
     # --- deployment ---
     def act(self, obs: TensorDict, deterministic: bool = True) -> torch.Tensor:

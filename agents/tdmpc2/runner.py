@@ -41,6 +41,7 @@ from locomimic.rl import (
     save_checkpoint,
     training_iterations,
 )
+from locomimic.rl.checkpoint import signature
 from locomimic.rl.normalizer import update_obs_normalizer
 
 
@@ -96,6 +97,7 @@ class TdMpc2Runner:
         self._collector: Collector | None = None  # created when training starts (it resets the env)
         self._logger: MetricLogger | None = None
         self._resumed_s = 0.0  # training time before this process, from the loaded checkpoint
+        self._resumed_at: int | None = None  # the iteration of the loaded checkpoint
         self._act_planner: MppiPlanner | None = None  # warm starts of ``act``, apart from training's
         self._buffer_ready = False
         explore = torch.zeros(self.num_envs, 1, device=self.device)
@@ -151,7 +153,8 @@ class TdMpc2Runner:
         if self._logger is None:
             self._logger = MetricLogger(self.log_dir, backend=self.logger_backend, config=self.cfg.to_dict(),
                                         project=self.project)
-            self._logger.resume_clock(self._resumed_s)
+            if self._resumed_at is not None:
+                self._logger.resume(self._resumed_at, self._resumed_s)
 
     def _can_update(self) -> bool:
         if not self._buffer_ready:
@@ -252,11 +255,12 @@ class TdMpc2Runner:
                 "cfg": self.cfg.to_dict(),
             },
             path,
+            sig=signature("tdmpc2", self.env),
         )
 
     def load(self, path: str | Path) -> None:
         state = load_checkpoint(path, map_location=self.device, kind="locomimic TD-MPC2",
-                                required=("iteration", "model", "agent"))
+                                required=("iteration", "model", "agent"), sig=signature("tdmpc2", self.env))
         try:
             self.model.load_state_dict(state["model"])
         except RuntimeError as e:
@@ -264,8 +268,9 @@ class TdMpc2Runner:
         self.agent.load_state_dict(state["agent"])
         self.current_iteration = int(state["iteration"])
         self._resumed_s = float(state.get("elapsed_s", 0.0))
+        self._resumed_at = self.current_iteration
         if self._logger is not None:
-            self._logger.resume_clock(self._resumed_s)
+            self._logger.resume(self._resumed_at, self._resumed_s)
         self.planner.reset()
         self._act_planner = None
         self._buffer_ready = False

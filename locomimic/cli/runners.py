@@ -79,13 +79,14 @@ def load_run(run_dir: str | Path, device: str = "auto", num_envs: int | None = N
 
 def load_checkpoint_into(runner, checkpoint: Path) -> None:
     """``runner.load(checkpoint)``; an unreadable file is a config error naming the run's other checkpoints."""
+    from locomimic.rl.checkpoint import CheckpointMismatch, checkpoints
+
     try:
         runner.load(checkpoint)
     except ValueError as e:
-        from locomimic.rl.checkpoint import checkpoints
-
         others = [p.name for p in checkpoints(checkpoint.parent) if p != checkpoint]
+        what = "a checkpoint of another run" if isinstance(e, CheckpointMismatch) else "the damaged file"
         raise ConfigError(
             f"{e}; other checkpoints in {str(checkpoint.parent)!r}: {others or 'none'} (eval, export and play take "
-            f"checkpoint=<file>; move the damaged file away to resume from the one before)"
+            f"checkpoint=<file>; move {what} away to resume from the one before)"
         ) from None

@@ -14,6 +14,7 @@ from omegaconf import DictConfig
 
 from locomimic.cli.config_store import register_configs
 from locomimic.conf import CONF_DIR
+from locomimic.utils import signals
 
 register_configs()  # before Hydra composes train.yaml: its defaults name these nodes
 
@@ -62,7 +63,9 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str, resume: tuple[
     from locomimic.cli.run_folders import new_run_dir
     from locomimic.envs import ManagerBasedRlEnv
     from locomimic.rl import distributed
-    from locomimic.utils.config import ConfigError, cfg_to_dict
+    from locomimic.utils import signals
+    from locomimic.utils.config import cfg_to_dict
+    from locomimic.utils.files import write_text_atomic
 
     main = distributed.is_main_process()
     agent = resolved["agent_choice"]
@@ -71,27 +74,28 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str, resume: tuple[
     env = ManagerBasedRlEnv(env_cfg, device=device)  # before the run folder: a bad env config leaves none behind
     run_dir, checkpoint = resume if resume else (None, None)
 
-    def write_config() -> None:
-        with open(run_dir / "config.yaml", "w") as f:
-            yaml.safe_dump(resolved, f, sort_keys=False)
-        with open(run_dir / "env_config.yaml", "w") as f:
-            yaml.safe_dump(cfg_to_dict(env_cfg), f, sort_keys=False)
+    def write_config() -> None:  # atomically: a full disk leaves no empty config.yaml
+        write_text_atomic(run_dir / "config.yaml", yaml.safe_dump(resolved, sort_keys=False))
+        write_text_atomic(run_dir / "env_config.yaml", yaml.safe_dump(cfg_to_dict(env_cfg), sort_keys=False))
 
     if main and not resume:
         run_dir = new_run_dir(resolved, agent)
-        write_config()
-    if main:
-        ranks = f" x {distributed.world_size()} ranks" if distributed.is_distributed() else ""
-        print(f"[locomimic] task {resolved['task']} | agent {agent} | device {device}{ranks} | run {run_dir}", flush=True)
     try:
+        if main and not resume:
+            write_config()
+        if main:
+            ranks = f" x {distributed.world_size()} ranks" if distributed.is_distributed() else ""
+            print(f"[locomimic] task {resolved['task']} | agent {agent} | device {device}{ranks} | run {run_dir}",
+                  flush=True)
         runner = runners.build_runner(env, agent, resolved["agent"], run_dir if main else None, device,
                                       resolved["logger"])
-    except ConfigError:
+        if checkpoint is not None:  # every rank loads it (optimizer state too), so it must be visible to all
+            runners.load_checkpoint_into(runner, checkpoint)  # before anything in the run folder changes
+    except BaseException:
         if not resume and run_dir is not None:  # a new run that never started: nothing to keep
-            shutil.rmtree(run_dir)
+            shutil.rmtree(run_dir, ignore_errors=True)
         raise
-    if checkpoint is not None:  # every rank loads it (optimizer state too), so it must be visible to all
-        runners.load_checkpoint_into(runner, checkpoint)  # before config.yaml changes: a foreign file leaves the run as it was
+    if checkpoint is not None:
         changed = changed_settings(base, resolved) if main else []
         if changed:  # the run goes on with the new settings: config.yaml says so, the old one is kept
             stamp = checkpoint.stem.split("_")[-1]
@@ -105,13 +109,17 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str, resume: tuple[
     start = runner.current_iteration
     try:
         runner.learn(int(cfg.iterations), deadline=deadline)
-    except KeyboardInterrupt:  # Ctrl-C: keep the iterations done since the last periodic checkpoint
+    except KeyboardInterrupt as e:  # Ctrl-C, SIGTERM, SIGHUP: keep the iterations done since the last checkpoint
         if main and runner.current_iteration > start:
             path = run_dir / f"model_{runner.current_iteration}.pt"
-            if not path.exists():
-                runner.save(path)
-            print(f"\n[locomimic] interrupted at iteration {runner.current_iteration}, saved {path}; "
+            with signals.deferred():  # a second signal must not cut the checkpoint short
+                if not path.exists():
+                    runner.save(path)
+            print(f"\n[locomimic] {signals.describe(e)} at iteration {runner.current_iteration}, saved {path}; "
                   f"continue with: locomimic-train resume=true run_dir={run_dir}", flush=True)
+        elif main:
+            print(f"\n[locomimic] {signals.describe(e)} before the first iteration ended: nothing to save "
+                  f"(the last checkpoint, if any, is unchanged)", flush=True)
         raise
     if main and runner.current_iteration < start + int(cfg.iterations):
         print(f"[locomimic] time limit of {cfg.time_limit_min} min reached at iteration {runner.current_iteration}",
@@ -132,13 +140,14 @@ def _hydra_main(cfg: DictConfig) -> None:
         train(cfg, list(hc.overrides.task), hc.runtime.choices.get("agent"))
     except ConfigError as e:
         sys.exit(report_error("locomimic-train", e))
-    except KeyboardInterrupt:
-        sys.exit(130)
+    except KeyboardInterrupt as e:
+        sys.exit(signals.exit_code(e))
 
 
 def main() -> None:
     from locomimic.utils.config import run_hydra_command
 
+    signals.interrupt_on_termination()  # SIGTERM / SIGHUP (schedulers, timeout, docker stop) stop as Ctrl-C does
     register_configs()  # agents registered since this module was imported
     run_hydra_command(_hydra_main)  # a command line Hydra refuses exits 2, like the command's own errors
 

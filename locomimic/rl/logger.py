@@ -13,7 +13,7 @@ class MetricLogger:
     ``iteration``, ``time_s`` of training, the metrics).
 
     ``time_s`` counts from this logger's start plus the time of the run before it: a runner stores
-    :attr:`elapsed_s` in its checkpoints and calls :meth:`resume_clock` on loading one, so a run resumed
+    :attr:`elapsed_s` in its checkpoints and calls :meth:`resume` on loading one, so a run resumed
     in another process (or on another machine) continues its wall-clock instead of restarting it.
 
     wandb honours ``WANDB_MODE=offline`` / ``mode="offline"``: runs log to disk without network.
@@ -35,36 +35,42 @@ class MetricLogger:
         self._jsonl = None
         self._t0 = time.time()
         self._before_s = 0.0  # training time of the run before this process (from its checkpoint)
-        if self.log_dir is None:
-            return
+        self._purge_step: int | None = None
+        self._wandb_args = dict(project=project, name=run_name, config=config, mode=wandb_mode)
+
+    def _open(self) -> None:
+        """Open the files at the first row, so a run that fails to start leaves its folder as it was."""
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self._jsonl = open(self.log_dir / "metrics.jsonl", "a")
         if self.backend == "tensorboard":
             from torch.utils.tensorboard import SummaryWriter
 
-            self._tb = SummaryWriter(log_dir=str(self.log_dir))
+            self._tb = SummaryWriter(log_dir=str(self.log_dir), purge_step=self._purge_step)
         elif self.backend == "wandb":
             import wandb
 
-            self._wandb = wandb.init(
-                project=project,
-                name=run_name or self.log_dir.name,
-                dir=str(self.log_dir),
-                config=config,
-                mode=wandb_mode,
-                resume="allow",
-            )
+            args = self._wandb_args
+            self._wandb = wandb.init(project=args["project"], name=args["name"] or self.log_dir.name,
+                                     dir=str(self.log_dir), config=args["config"], mode=args["mode"], resume="allow")
 
     @property
     def elapsed_s(self) -> float:
         """Seconds of training of this run, earlier processes included."""
         return self._before_s + time.time() - self._t0
 
-    def resume_clock(self, elapsed_s: float) -> None:
-        """Continue the run's clock at ``elapsed_s`` (from a checkpoint) from now on."""
+    def resume(self, iteration: int, elapsed_s: float) -> None:
+        """Continue a run from its checkpoint at ``iteration``: its clock at ``elapsed_s``, and its logs
+        without the rows the checkpoint does not cover (a run saved at 5 and killed at 7 would log 6 and 7
+        twice): those move to ``metrics.dropped_after_<iteration>.jsonl``, and TensorBoard hides its
+        events past ``iteration`` (``purge_step``). wandb keeps its rows (it cannot drop them)."""
         self._before_s, self._t0 = float(elapsed_s), time.time()
+        self._purge_step = iteration + 1  # rows are logged at iteration index + 1
+        if self.log_dir is not None:
+            drop_rows_after(self.log_dir / "metrics.jsonl", iteration)
 
     def log(self, metrics: dict[str, float], step: int) -> None:
+        if self.log_dir is not None and self._jsonl is None:
+            self._open()
         if self._jsonl is not None:
             row = {"iteration": step, "time_s": round(self.elapsed_s, 3), **metrics}
             self._jsonl.write(json.dumps(row) + "\n")
@@ -100,3 +106,24 @@ class MetricLogger:
             self._tb.close()
         if self._wandb is not None:
             self._wandb.finish()
+
+
+def drop_rows_after(path: Path, iteration: int) -> int:
+    """Move the rows of a ``metrics.jsonl`` past ``iteration`` to ``metrics.dropped_after_<iteration>.jsonl``
+    beside it (appended); returns how many moved. The file is rewritten atomically."""
+    from locomimic.utils.files import write_text_atomic
+
+    if not path.is_file():
+        return 0
+    keep, drop = [], []
+    for line in path.read_text().splitlines(keepends=True):
+        try:
+            past = json.loads(line).get("iteration", 0) > iteration
+        except (json.JSONDecodeError, AttributeError):  # a row cut by a kill mid-write: not a row
+            past = True
+        (drop if past else keep).append(line if line.endswith("\n") else line + "\n")
+    if drop:
+        with open(path.with_name(f"metrics.dropped_after_{iteration}.jsonl"), "a") as f:
+            f.writelines(drop)
+        write_text_atomic(path, "".join(keep))
+    return len(drop)
