@@ -67,6 +67,26 @@ class PipelineSpec:
     description: str = ""
 
 
+def lazy(ref: Callable | str) -> Callable:
+    """``ref`` itself, or for a ``"package.module:name"`` string a function that imports ``name`` at its first
+    call and calls it: a task package registers its tasks without importing torch or the simulator, so
+    listing tasks and a typo on the command line are answered before the heavy imports."""
+    if callable(ref):
+        return ref
+    module, sep, attr = str(ref).partition(":")
+    if not sep or not module or not attr:
+        raise ValueError(f"{ref!r}: expected a callable or 'package.module:name'")
+
+    def resolved(*args, **kwargs):
+        import importlib
+
+        return getattr(importlib.import_module(module), attr)(*args, **kwargs)
+
+    resolved.__qualname__ = resolved.__name__ = attr
+    resolved.__module__ = module
+    return resolved
+
+
 _TASKS: dict[str, TaskSpec] = {}
 _AGENTS: dict[str, AgentSpec] = {}
 _PIPELINES: dict[str, PipelineSpec] = {}
@@ -76,13 +96,15 @@ _discovered: set[str] = set()
 
 def register_task(
     name: str,
-    env_cfg: Callable[[], Any],
-    agents: dict[str, Callable[[], Any]] | None = None,
+    env_cfg: Callable[[], Any] | str,
+    agents: dict[str, Callable[[], Any] | str] | None = None,
     description: str = "",
     agent_env: dict[str, dict[str, Any]] | None = None,
 ) -> None:
-    """Register a task under ``name``; re-registering the same name replaces it."""
-    _TASKS[name] = TaskSpec(name, env_cfg, dict(agents or {}), description, dict(agent_env or {}))
+    """Register a task under ``name``; re-registering the same name replaces it. ``env_cfg`` and the agent
+    overrides are factories or ``"package.module:name"`` strings imported at first use (:func:`lazy`)."""
+    tuned = {agent: lazy(f) for agent, f in (agents or {}).items()}
+    _TASKS[name] = TaskSpec(name, lazy(env_cfg), tuned, description, dict(agent_env or {}))
 
 
 def register_agent(name: str, make_runner: Callable[..., Any], config: dict | Callable[[], dict],
@@ -95,11 +117,13 @@ def register_agent(name: str, make_runner: Callable[..., Any], config: dict | Ca
     _AGENTS[name] = AgentSpec(name, make_runner, factory, description)
 
 
-def register_pipeline(name: str, task: str, run: Callable[[Any, Path, bool], dict], summarize: Callable[[dict], str],
-                      config: str | Path, quick_config: str | Path | None = None, description: str = "") -> None:
-    """Register a pipeline under ``name`` (``locomimic-pipeline NAME``); see :class:`PipelineSpec`."""
+def register_pipeline(name: str, task: str, run: Callable[[Any, Path, bool], dict] | str,
+                      summarize: Callable[[dict], str] | str, config: str | Path, quick_config: str | Path | None = None,
+                      description: str = "") -> None:
+    """Register a pipeline under ``name`` (``locomimic-pipeline NAME``); see :class:`PipelineSpec`; ``run`` and
+    ``summarize`` may be ``"package.module:name"`` strings (:func:`lazy`)."""
     quick = Path(quick_config) if quick_config is not None else None
-    _PIPELINES[name] = PipelineSpec(name, task, run, summarize, Path(config), quick, description)
+    _PIPELINES[name] = PipelineSpec(name, task, lazy(run), lazy(summarize), Path(config), quick, description)
 
 
 def _discover(group: str) -> None:

@@ -1,10 +1,13 @@
-"""PPO from rsl-rl-lib, glued to locomimic envs; registered as ``agent=ppo`` (defaults: ``config.yaml``)."""
+"""PPO from rsl-rl-lib, glued to locomimic envs; registered as ``agent=ppo`` (defaults: ``config.yaml``).
+
+Importing the package registers the agent without importing torch or rsl-rl (:class:`PpoRunner` is
+imported when first used), so a command line error is reported before the heavy imports.
+"""
 
 from pathlib import Path
 
 import yaml
 
-from locomimic.agents.ppo.runner import PpoRunner
 from locomimic.registry import register_agent
 
 CONFIG = Path(__file__).with_name("config.yaml")
@@ -16,10 +19,20 @@ def ppo_config() -> dict:
 
 
 def make_runner(env, cfg: dict, log_dir=None, device: str = "cpu", logger_backend: str = "tensorboard",
-                project: str = "locomimic") -> PpoRunner:
+                project: str = "locomimic"):
+    from locomimic.agents.ppo.runner import PpoRunner
+
     return PpoRunner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
 
 register_agent("ppo", make_runner, ppo_config, description="rsl-rl's PPO (OnPolicyRunner), on-policy")
 
 __all__ = ["PpoRunner", "make_runner", "ppo_config"]
+
+
+def __getattr__(name: str):
+    if name == "PpoRunner":
+        from locomimic.agents.ppo.runner import PpoRunner
+
+        return PpoRunner
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

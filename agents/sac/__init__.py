@@ -7,13 +7,15 @@ configs; MeanSAC's sets ``layer_norm=True`` and ``mean_q=True`` (see :func:`mean
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
-
-import torch
+from typing import TYPE_CHECKING, Literal
 
 from locomimic.agents.sac.config import SacCfg, mean_sac_cfg
-from locomimic.agents.sac.runner import SacRunner
 from locomimic.registry import register_agent
+
+if TYPE_CHECKING:  # the runner (torch) is imported when a runner is made: registering stays light
+    import torch
+
+    from locomimic.agents.sac.runner import SacRunner
 
 
 def make_runner(
@@ -25,6 +27,8 @@ def make_runner(
     project: str = "locomimic",
 ) -> SacRunner:
     """A :class:`SacRunner` for ``env``; a dict ``cfg`` is validated by :meth:`SacCfg.from_dict`."""
+    from locomimic.agents.sac.runner import SacRunner
+
     if not isinstance(cfg, SacCfg):
         cfg = SacCfg.from_dict(dict(cfg))
     return SacRunner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
@@ -35,3 +39,11 @@ register_agent("meansac", make_runner, lambda: mean_sac_cfg().to_dict(),
                description="MeanSAC: LayerNorm critics, mean of the two Q values (mean_sac_cfg)")
 
 __all__ = ["SacCfg", "SacRunner", "make_runner", "mean_sac_cfg"]
+
+
+def __getattr__(name: str):
+    if name == "SacRunner":
+        from locomimic.agents.sac.runner import SacRunner
+
+        return SacRunner
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -9,13 +9,15 @@ Modules: :mod:`.math` (symlog, two-hot, SimNorm), :mod:`.config` (:class:`TdMpc2
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
-
-import torch
+from typing import TYPE_CHECKING, Literal
 
 from locomimic.agents.tdmpc2.config import TdMpc2Cfg
-from locomimic.agents.tdmpc2.runner import TdMpc2Runner
 from locomimic.registry import register_agent
+
+if TYPE_CHECKING:  # the runner (torch) is imported when a runner is made: registering stays light
+    import torch
+
+    from locomimic.agents.tdmpc2.runner import TdMpc2Runner
 
 
 def make_runner(
@@ -27,6 +29,8 @@ def make_runner(
     project: str = "locomimic",
 ) -> TdMpc2Runner:
     """A :class:`TdMpc2Runner` from a config object or a plain (YAML) dict (unknown keys fail)."""
+    from locomimic.agents.tdmpc2.runner import TdMpc2Runner
+
     return TdMpc2Runner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
 
@@ -34,3 +38,11 @@ register_agent("tdmpc2", make_runner, lambda: TdMpc2Cfg().to_dict(),
                description="TD-MPC2: latent world model planned with batched MPPI (TdMpc2Cfg)")
 
 __all__ = ["TdMpc2Cfg", "TdMpc2Runner", "make_runner"]
+
+
+def __getattr__(name: str):
+    if name == "TdMpc2Runner":
+        from locomimic.agents.tdmpc2.runner import TdMpc2Runner
+
+        return TdMpc2Runner
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -241,7 +241,11 @@ def main(argv: list[str] | None = None) -> None:
     from locomimic.cli.settings import resolve_device
     from locomimic.utils.config import ConfigError, report_error
 
+    from locomimic.utils.files import output_file, write_text_atomic
+
     try:
+        if args.json:
+            args.json = output_file(args.json, "--json")  # before the bench: an unwritable path costs no run
         args.device = resolve_device(args.device)
         result = BENCHES[args.bench](args)
     except (ConfigError, KeyError, ValueError) as e:
@@ -263,8 +267,10 @@ def main(argv: list[str] | None = None) -> None:
             print(f"  {key:<32} {value:.4g}")
     print(f"  torch {record['torch']} | mujoco {record['mujoco']} | mujoco_warp {record['mujoco_warp']} | warp {record['warp']}")
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(record, indent=2))
+        try:
+            write_text_atomic(args.json, json.dumps(record, indent=2))
+        except ConfigError as e:
+            sys.exit(report_error("locomimic-bench", e))
 
 
 if __name__ == "__main__":

@@ -16,8 +16,6 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
-import torch
-
 from locomimic.utils.config import ConfigError
 
 
@@ -71,10 +69,18 @@ TASK_DEFAULT_ENV = tuple(f.name for f in dataclasses.fields(EnvSettings))
 """``env.*`` settings whose null means the task's own value (not recorded with the run when null)."""
 
 
-def resolve_device(device: Any) -> str:
-    """``auto`` -> ``cuda`` where there is one, else ``cpu``; ``cpu``, ``cuda`` and ``cuda:N`` as given if present."""
+def check_device_name(device: Any) -> str:
+    """``device`` if it is spelled as a device (``auto``, ``cpu``, ``cuda``, ``cuda:N``); no import of torch."""
     if not isinstance(device, str) or not re.fullmatch(r"auto|cpu|cuda(:\d+)?", device):
         raise ConfigError(f"device={device!r}: expected auto, cpu, cuda or cuda:<index>")
+    return device
+
+
+def resolve_device(device: Any) -> str:
+    """``auto`` -> ``cuda`` where there is one, else ``cpu``; ``cpu``, ``cuda`` and ``cuda:N`` as given if present."""
+    check_device_name(device)
+    import torch
+
     if device == "auto":
         return "cuda" if torch.cuda.is_available() else "cpu"
     if device.startswith("cuda") and not torch.cuda.is_available():

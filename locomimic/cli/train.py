@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import shutil
 import sys
 import time
@@ -28,22 +29,29 @@ def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str) -> Path 
     """
     from locomimic.cli.run_config import resolve_run_config
     from locomimic.cli.run_folders import check_runs_root, read_run_config, resume_target
-    from locomimic.cli.settings import int_setting, resolve_device
-    from locomimic.rl import distributed
+    from locomimic.cli.settings import check_device_name, int_setting, resolve_device
     from locomimic.utils.config import ConfigError, writable_folder
 
-    # every value of the command line is checked here, before an env or a run folder exists
+    # every value of the command line is checked here, before an env or a run folder exists; the settings
+    # and paths first, before the task's config (torch, the simulator) is imported: a typo costs a second
     int_setting("iterations", cfg.iterations, 1)
-    resume = resume_target(cfg, agent_choice) if cfg.resume else None
-    base = read_run_config(resume[0]) if resume else None
-    resolved, env_cfg = resolve_run_config(cfg, cli_overrides, agent_choice, base)
+    int_setting("seed", cfg.seed, 0)
     limit = cfg.time_limit_min
-    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or limit <= 0):
+    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float))
+                              or not math.isfinite(limit) or limit <= 0):
         raise ConfigError(f"time_limit_min={limit!r}: expected a positive number of minutes or null")
+    if cfg.env.num_envs is not None:
+        int_setting("env.num_envs", cfg.env.num_envs, 1)
+    check_device_name(cfg.device)
+    resume = resume_target(cfg, agent_choice) if cfg.resume else None
     if resume:
         writable_folder(resume[0], "run_dir")
     else:
         check_runs_root(cfg.runs_root)
+    base = read_run_config(resume[0]) if resume else None
+    resolved, env_cfg = resolve_run_config(cfg, cli_overrides, agent_choice, base)
+    from locomimic.rl import distributed  # torch: after every check of the command line
+
     try:
         device = distributed.rank_device(resolve_device(cfg.device))
     except ConfigError:

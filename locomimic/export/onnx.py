@@ -20,7 +20,7 @@ import onnx
 import torch
 from torch import nn
 
-from locomimic.utils.config import cfg_to_dict
+from locomimic.utils.config import ConfigError, cfg_to_dict
 
 
 def format_metadata(value: Any) -> str:
@@ -53,24 +53,29 @@ def export_onnx(
     for name, shape in (extra_inputs or {}).items():
         inputs.append(torch.zeros(1, *shape))
         names.append(name)
-    tmp = path.with_suffix(".tmp.onnx")
-    torch.onnx.export(
-        module,
-        tuple(inputs),
-        str(tmp),
-        input_names=names,
-        output_names=["actions"],
-        opset_version=opset,
-        dynamic_axes={n: {0: "batch"} for n in names + ["actions"]},
-        dynamo=False,
-    )
-    model = onnx.load(str(tmp))
-    for key, value in (metadata or {}).items():
-        entry = model.metadata_props.add()
-        entry.key, entry.value = key, format_metadata(value)
-    onnx.checker.check_model(model)
-    onnx.save(model, str(tmp))
-    tmp.replace(path)
+    tmp = path.with_suffix(".tmp.onnx")  # renamed over ``path`` once whole: a failed export leaves the old file
+    try:
+        torch.onnx.export(
+            module,
+            tuple(inputs),
+            str(tmp),
+            input_names=names,
+            output_names=["actions"],
+            opset_version=opset,
+            dynamic_axes={n: {0: "batch"} for n in names + ["actions"]},
+            dynamo=False,
+        )
+        model = onnx.load(str(tmp))
+        for key, value in (metadata or {}).items():
+            entry = model.metadata_props.add()
+            entry.key, entry.value = key, format_metadata(value)
+        onnx.checker.check_model(model)
+        onnx.save(model, str(tmp))
+        tmp.replace(path)
+    except OSError as e:
+        raise ConfigError(f"cannot write {path}: {e.strerror or e}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
     return path
 
 

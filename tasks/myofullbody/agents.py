@@ -10,14 +10,12 @@ value loss weight and the gradient clip: those are MuscleMimic's base full-body 
 
 from __future__ import annotations
 
-from locomimic.tasks.myofullbody.networks import CLASS_NAME
-
 HIDDEN_DIMS = [1024] * 5
 
 
 def myofullbody_ppo_cfg() -> dict:
     network = {
-        "class_name": CLASS_NAME,
+        "class_name": "locomimic.tasks.myofullbody.networks:LayerNormMLPModel",  # rsl-rl imports it
         "hidden_dims": list(HIDDEN_DIMS),
         "activation": "silu",
         "layer_norm_eps": 1.0e-5,

@@ -14,9 +14,6 @@ from rsl_rl.utils import get_param, resolve_nn_activation
 from tensordict import TensorDict
 from torch import nn
 
-CLASS_NAME = "locomimic.tasks.myofullbody.networks:LayerNormMLPModel"
-"""The agent config's ``class_name`` of this model."""
-
 
 class LayerNormMLP(nn.Sequential):
     """``[Linear, LayerNorm, activation] x len(hidden_dims)``, then a linear output layer."""
