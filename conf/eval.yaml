@@ -8,6 +8,7 @@ noise: false          # observation noise (off: the policy sees clean observatio
 pushes: false         # interval push events
 sampling: start       # motion commands: start | uniform | adaptive | null (the run's own)
 device: auto
+torch_threads: auto  # CPU threads of torch: auto (1, see docs/performance.md), all, or a number
 plan: null            # TD-MPC2 runs: false acts with the policy prior (fast on a CPU), null as trained (MPPI)
 output: null          # default: <run_dir>/eval.json
 defaults:

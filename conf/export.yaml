@@ -3,6 +3,7 @@ run_dir: ???
 checkpoint: null
 output: null          # default: <run_dir>/policy.onnx
 device: cpu
+torch_threads: auto  # CPU threads of torch: auto (1, see docs/performance.md), all, or a number
 defaults:
   - _self_
   - override hydra/job_logging: disabled

@@ -210,6 +210,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--model", "--task", dest="model", default="Cartpole", help="registered task or MJCF path")
     p.add_argument("--num-envs", type=int, default=1024)
     p.add_argument("--device", default="auto")
+    p.add_argument("--torch-threads", default="auto", type=lambda v: int(v) if v.isdigit() else v,
+                   help="CPU threads of torch: auto (1), all or a number")
     p.add_argument("--steps", type=int, default=100, help="timed calls per repeat")
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--json", type=Path, default=None, help="also write the result here")
@@ -246,6 +248,9 @@ def main(argv: list[str] | None = None) -> None:
     try:
         if args.json:
             args.json = output_file(args.json, "--json")  # before the bench: an unwritable path costs no run
+        from locomimic.utils.threads import set_torch_threads
+
+        args.torch_threads = set_torch_threads(args.torch_threads, "--torch-threads")
         args.device = resolve_device(args.device)
         result = BENCHES[args.bench](args)
     except (ConfigError, KeyError, ValueError) as e:
@@ -255,7 +260,7 @@ def main(argv: list[str] | None = None) -> None:
 
         result["peak_gpu_memory_gb"] = torch.cuda.max_memory_allocated() / 2**30
     agent = args.agent
-    record = {"bench": args.bench, "model": args.model, "num_envs": args.num_envs,
+    record = {"bench": args.bench, "model": args.model, "num_envs": args.num_envs, "torch_threads": args.torch_threads,
               **({"agent": agent, "agent_overrides": args.agent_overrides} if agent else {}),
               **_environment(args.device), **result}
     what = f"{args.bench} ({agent})" if agent and agent != args.bench else args.bench

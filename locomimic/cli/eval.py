@@ -165,14 +165,18 @@ def _main(cfg: DictConfig) -> None:
     from locomimic.cli.runners import load_run
     from locomimic.cli.settings import int_setting
     from locomimic.utils.config import ConfigError, report_error
+    from locomimic.utils.files import output_file
+    from locomimic.utils.threads import set_torch_threads
     from locomimic.registry import get_task
 
     try:
         run_dir = run_dir_arg(cfg)
+        set_torch_threads(cfg.torch_threads)
         int_setting("seed", cfg.seed, 0)
         if cfg.episodes is not None:
             int_setting("episodes", cfg.episodes, 1)
         task = read_run_config(run_dir)["task"]
+        out = output_file(cfg.output, "output") if cfg.output else output_file(run_dir / "eval.json", "run_dir")
         over = eval_env_overrides(get_task(task).env_cfg(), bool(cfg.pushes), cfg.sampling)
         env, runner, resolved = load_run(run_dir, device=cfg.device, num_envs=cfg.num_envs,
                                          checkpoint=cfg.checkpoint, env_overrides=over, plan=cfg.plan)
@@ -190,9 +194,12 @@ def _main(cfg: DictConfig) -> None:
         "noise": bool(cfg.noise), "pushes": bool(cfg.pushes), "sampling": cfg.sampling, "plan": cfg.plan, **result,
     }
     print(format_report(result))
-    out = Path(cfg.output) if cfg.output else run_dir / "eval.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=2))
+    from locomimic.utils.files import write_text_atomic
+
+    try:
+        write_text_atomic(out, json.dumps(result, indent=2))
+    except ConfigError as e:  # the disk filled during the rollout
+        sys.exit(report_error("locomimic-eval", e))
     print(f"wrote {out}")
 
 

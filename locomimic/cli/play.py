@@ -40,10 +40,12 @@ def _main(cfg: DictConfig) -> None:
     from locomimic.cli.run_folders import read_run_config, run_dir_arg
     from locomimic.cli.settings import int_setting
     from locomimic.utils.config import ConfigError, report_error
+    from locomimic.utils.threads import set_torch_threads
     from locomimic.registry import get_task
 
     try:  # every value is checked before the env is built and the rollout runs
         run_dir = run_dir_arg(cfg)
+        set_torch_threads(cfg.torch_threads)
         int_setting("seed", cfg.seed, 0)
         int_setting("steps", cfg.steps, 1)
         if cfg.video:

@@ -58,6 +58,9 @@ class TrainSettings:
     """Where run folders go: ``<runs_root>/<task>/<agent>/<time>-<config hash>/``."""
     export_onnx: bool = True
     """Write ``policy.onnx`` (parity-checked) at the end."""
+    torch_threads: Any = _per_invocation("auto")
+    """CPU threads of torch: ``auto`` (1: measured fastest at CPU scale, see docs/performance.md), ``all``
+    or a number."""
     env: EnvSettings = field(default_factory=EnvSettings)
     """The env settings every task has (see :class:`EnvSettings`)."""
 

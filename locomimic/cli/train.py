@@ -31,6 +31,7 @@ def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str) -> Path 
     from locomimic.cli.run_folders import check_runs_root, read_run_config, resume_target
     from locomimic.cli.settings import check_device_name, int_setting, resolve_device
     from locomimic.utils.config import ConfigError, writable_folder
+    from locomimic.utils.threads import set_torch_threads
 
     # every value of the command line is checked here, before an env or a run folder exists; the settings
     # and paths first, before the task's config (torch, the simulator) is imported: a typo costs a second
@@ -43,6 +44,7 @@ def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str) -> Path 
     if cfg.env.num_envs is not None:
         int_setting("env.num_envs", cfg.env.num_envs, 1)
     check_device_name(cfg.device)
+    set_torch_threads(cfg.torch_threads)  # before torch is imported: its pool starts at that size
     resume = resume_target(cfg, agent_choice) if cfg.resume else None
     if resume:
         writable_folder(resume[0], "run_dir")
@@ -93,8 +95,9 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str, resume: tuple[
             write_config()
         if main:
             ranks = f" x {distributed.world_size()} ranks" if distributed.is_distributed() else ""
-            print(f"[locomimic] task {resolved['task']} | agent {agent} | device {device}{ranks} | run {run_dir}",
-                  flush=True)
+            threads = f" ({torch.get_num_threads()} torch threads)" if str(device) == "cpu" else ""
+            print(f"[locomimic] task {resolved['task']} | agent {agent} | device {device}{ranks}{threads} | "
+                  f"run {run_dir}", flush=True)
         runner = runners.build_runner(env, agent, resolved["agent"], run_dir if main else None, device,
                                       resolved["logger"])
         if checkpoint is not None:  # every rank loads it (optimizer state too), so it must be visible to all
