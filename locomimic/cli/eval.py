@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Any
 
 import hydra
-import torch
 from omegaconf import DictConfig
 
 from locomimic.conf import CONF_DIR
@@ -64,6 +63,8 @@ def evaluate(env, runner, episodes: int | None = None, seed: int = 0, noise: boo
     Tracking errors are the command's metrics, computed each step after the physics and before
     the clock advances, so they compare the robot with the reference of the same instant.
     """
+    import torch
+
     n, dev = env.num_envs, env.device
     episodes = n if episodes is None else int(episodes)
     if episodes < 1:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import sys
 
 import hydra
-import torch
 from omegaconf import DictConfig
 
 from locomimic.conf import CONF_DIR
@@ -61,6 +60,8 @@ def _main(cfg: DictConfig) -> None:
         )
     except (ConfigError, KeyError) as e:
         sys.exit(report_error("locomimic-play", e))
+    import torch
+
     torch.manual_seed(cfg.seed)
     print(rollout(env, runner, cfg.steps, cfg.video))
 
