@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Any, Sequence
-
-import torch
+from typing import TYPE_CHECKING, Any, Sequence
 
 from locomimic.utils.files import atomic_open
+
+if TYPE_CHECKING:
+    import torch
 
 _CKPT = re.compile(r"model_(\d+)\.pt$")
 
@@ -62,6 +63,8 @@ def check_signature(state: dict, expected: dict, path: Path) -> None:
 def save_checkpoint(state: dict, path: str | Path, sig: dict | None = None) -> Path:
     """``torch.save`` to a temporary file in the same folder, fsync, then rename over ``path``; ``sig``
     (see :func:`signature`) is stored with the state."""
+    import torch
+
     if sig is not None:
         state = {**state, "signature": sig}
     with atomic_open(path, "wb") as f:
@@ -74,6 +77,8 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device | None = 
     """The state saved at ``path``; a file that is not one (unreadable, not a dict, lacking a ``required``
     key) is a ValueError saying what it lacks and that it is no ``kind`` checkpoint, one of another agent
     or env widths than ``sig`` a :class:`CheckpointMismatch` naming both."""
+    import torch
+
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint {path} does not exist")
