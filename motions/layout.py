@@ -1,49 +1,36 @@
-"""Motion NPZ files written by other tools: their layout, their quaternion order, and a kinematic check.
+"""Which robot checks a motion file in training: the G1, or MyoFullBody for a file with its joint names.
 
-Three layouts load (:attr:`MotionLayout.name`):
-
-- ``named``: ours, and BeyondMimic-style files with ``joint_names`` / ``body_names``.
-- ``unnamed``: no name arrays, e.g. mjlab's converter output (``joint_pos [T, 29]``, bodies ``[T, 30, ...]``).
-  Where a count equals the G1 model's, the model's order is assumed (one notice says so) and checked.
-- ``qpos``: ``joint_pos`` holds the whole ``qpos`` (root position 3, root quaternion 4, the joints:
-  ``[T, 36]`` for the G1) and ``joint_vel`` the ``qvel`` (``[T, 35]``); the root columns are dropped
-  (the root is the root body's pose in the body arrays; a file without the root body gets it from
-  them), the joints are kept.
-
-Body names the G1 lacks (hands, head, sensor frames) stay in the clip until a caller selects the
-bodies it tracks by name. Quaternions are ``wxyz`` unless the file's ``quat_order`` field or the
-caller's ``quat_order`` says ``xyzw``; with ``auto`` and no field, forward kinematics decides.
-
-The check: on a few frames, MuJoCo's forward kinematics of the robot (CPU, ``mj_kinematics``) from the
-stored root pose and joint angles must put every stored body of the model where the file has it. The
-robot is the G1, unless the file's ``joint_names`` hold every joint of another known model
+The layouts (``named``, ``unnamed``, ``qpos``), the quaternion order and the forward-kinematics check are
+read by :mod:`locomimic.deploy.motion_layout`, core code that deployment shares (it checks a clip against
+the policy's own MJCF); this module picks the model by the file's ``joint_names`` and re-exports the rest.
+The robot is the G1, unless the file's ``joint_names`` hold every joint of another known model
 (:data:`KINEMATIC_MODELS`: MyoFullBody's two variants), which is then checked instead.
-A file whose ``joint_names`` were permuted without their columns, or whose assumed order is wrong,
-fails here naming the worst body and its error instead of training on an impossible reference.
 """
 
 from __future__ import annotations
 
 import functools
-import warnings
-from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-import torch
 
-from locomimic.motions.formats import QUAT_NORM_TOL, MotionFormatError, validate_arrays
-from locomimic.utils.math import quat_error_magnitude
+from locomimic.deploy.motion_layout import (  # noqa: F401  (re-exported: the training side's names)
+    FK_FRAMES,
+    FK_POS_TOLERANCE,
+    FK_ROT_TOLERANCE,
+    QUAT_ORDERS,
+    KinematicCheck,
+    MotionFile,
+    MotionLayout,
+    enforce,
+    model_names,
+)
+from locomimic.deploy.motion_layout import read_layout as read_layout_with
 
-QUAT_ORDERS = ("auto", "wxyz", "xyzw")
-FK_POS_TOLERANCE = 0.02
-"""Largest body position error [m] of the check: millimetres of model difference pass, a permuted joint
-moves bodies by decimetres."""
-FK_ROT_TOLERANCE = 0.1
-"""Largest body orientation error [rad] of the check."""
-FK_FRAMES = 5
-"""Frames checked, spread evenly from the first to the last."""
 MODEL_NAME = "G1"
+
+KINEMATIC_MODELS: dict[str, str] = {"MyoFullBody": "full", "MyoFullBody (locked fingers)": "locked_fingers"}
+"""Models besides the G1 that the check knows (name: MyoFullBody variant), tried in this order."""
 
 
 @functools.cache
@@ -56,10 +43,6 @@ def kinematic_model(name: str = MODEL_NAME) -> mujoco.MjModel:
     from locomimic.robots import myofullbody
 
     return myofullbody.myofullbody_model(KINEMATIC_MODELS[name])
-
-
-KINEMATIC_MODELS: dict[str, str] = {"MyoFullBody": "full", "MyoFullBody (locked fingers)": "locked_fingers"}
-"""Models besides the G1 that the check knows (name: MyoFullBody variant), tried in this order."""
 
 
 def _kinematic_model_for(joint_names) -> str:
@@ -80,304 +63,13 @@ def _kinematic_model_for(joint_names) -> str:
     return MODEL_NAME
 
 
-def _model_names(model: mujoco.MjModel) -> tuple[list[str], list[str], str]:
-    """(1-dof joint names in qpos order, body names without the world, the free root's body name)."""
-    one_dof = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
-    joints = [model.joint(j).name for j in range(model.njnt) if int(model.jnt_type[j]) in one_dof]
-    bodies = [model.body(b).name for b in range(1, model.nbody)]
-    free = [j for j in range(model.njnt) if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE)]
-    return joints, bodies, model.body(int(model.jnt_bodyid[free[0]])).name
-
-
-@dataclass(kw_only=True)
-class KinematicCheck:
-    """Forward kinematics against the stored bodies on ``frames``; errors are the worst over those frames."""
-
-    frames: list[int]
-    num_bodies: int
-    model: str = MODEL_NAME
-    """The robot whose forward kinematics ran (:data:`MODEL_NAME` or one of :data:`KINEMATIC_MODELS`)."""
-    pos_body: str
-    pos_error: float  # [m]
-    pos_frame: int
-    rot_body: str
-    rot_error: float  # [rad]
-    rot_frame: int
-
-    @property
-    def passed(self) -> bool:
-        return self.pos_error <= FK_POS_TOLERANCE and self.rot_error <= FK_ROT_TOLERANCE
-
-    def summary(self) -> str:
-        verdict = "agrees" if self.passed else "disagrees"
-        return (f"forward kinematics {verdict} on {len(self.frames)} frames (worst {self.pos_error:.2g} m, "
-                f"{self.rot_error:.2g} rad)")
-
-    def describe(self) -> str:
-        verdict = "agrees" if self.passed else "disagrees"
-        return (f"forward kinematics of the {self.model} on {len(self.frames)} frames {verdict} with {self.num_bodies} "
-                f"stored bodies: worst position {self.pos_body} {self.pos_error:.3g} m, worst orientation "
-                f"{self.rot_body} {self.rot_error:.3g} rad (tolerance {FK_POS_TOLERANCE} m, {FK_ROT_TOLERANCE} rad)")
-
-
-@dataclass(kw_only=True)
-class MotionLayout:
-    """How a file was read: what :func:`read_layout` detected and checked."""
-
-    name: str
-    """``named``, ``unnamed`` or ``qpos`` (see the module docstring)."""
-    model: str = MODEL_NAME
-    """The robot the file's names and counts were read against (the G1 unless its names are another's)."""
-    num_joints: int
-    num_bodies: int
-    assumed: list[str] = field(default_factory=list)
-    """The name arrays (``joint_names``, ``body_names``) taken from the G1 model's order, not the file."""
-    quat_order: str = "wxyz"
-    """The file's quaternion order (the clip holds wxyz)."""
-    quat_order_from: str = "the format's default"
-    ignored_bodies: list[str] = field(default_factory=list)
-    """Stored bodies the G1 lacks: kept in the clip, not checked."""
-    root_from_qpos: str = ""
-    """The root body added from a qpos layout's root columns, when the body arrays lack it."""
-    check: KinematicCheck | None = None
-    check_skipped: str = ""
-    """Why no check ran (empty when one did)."""
-
-    def describe(self) -> list[str]:
-        """``key: value`` lines for ``locomimic-motion info``."""
-        what = {
-            "named": "joint and body arrays with their names",
-            "unnamed": "joint and body arrays without names",
-            "qpos": (f"joint_pos holds the qpos (root position 3, root quaternion 4, {self.num_joints} joints), "
-                     f"joint_vel the qvel (root 6, {self.num_joints} joints)"),
-        }[self.name]
-        lines = [f"layout:   {self.name}: {what}"]
-        if self.assumed:
-            lines.append(f"names:    {', '.join(self.assumed)} not stored: assumed in the {MODEL_NAME} model order")
-        lines.append(f"quats:    {self.quat_order} ({self.quat_order_from})")
-        if self.root_from_qpos:
-            lines.append(f"root:     {self.root_from_qpos!r} not among the bodies: its arrays are the qpos root's")
-        if self.ignored_bodies:
-            lines.append(f"ignored:  {len(self.ignored_bodies)} bodies not in the {self.model}: "
-                         f"{', '.join(self.ignored_bodies)}")
-        lines.append(f"check:    {self.check.describe() if self.check else 'skipped: ' + self.check_skipped}")
-        return lines
+def training_model(arrays: dict[str, np.ndarray]) -> tuple[mujoco.MjModel, str]:
+    """(model, name) that checks a file in training, chosen by its ``joint_names``."""
+    name = _kinematic_model_for(arrays.get("joint_names"))
+    return kinematic_model(name), name
 
 
 def read_layout(arrays: dict[str, np.ndarray], source: str, quat_order: str = "auto",
                 check: bool = True) -> tuple[dict[str, np.ndarray], MotionLayout]:
-    """The file's arrays in the clip layout (joints only, wxyz, names where assumed) and how it was read.
-
-    The arrays are validated; a failed check is recorded in the layout, not raised (see :func:`enforce`).
-    """
-    if quat_order not in QUAT_ORDERS:
-        raise MotionFormatError(f"{source}: quat_order={quat_order!r}: expected one of {', '.join(QUAT_ORDERS)}")
-    arrays = dict(arrays)
-    model_name = _kinematic_model_for(arrays.get("joint_names"))
-    model = kinematic_model(model_name)
-    model_joints, model_bodies, root_name = _model_names(model)
-    order, order_from = _stated_quat_order(arrays, source, quat_order)
-    name = "named" if "joint_names" in arrays or "body_names" in arrays else "unnamed"
-    root = None
-    if _is_qpos_layout(arrays, len(model_joints)):
-        name = "qpos"
-        root = _split_qpos(arrays, source)
-    assumed = _assume_names(arrays, model_joints, model_bodies)
-    validate_arrays(arrays, source)
-
-    joints = arrays["joint_names"].tolist() if "joint_names" in arrays else None
-    bodies = arrays["body_names"].tolist() if "body_names" in arrays else None
-    layout = MotionLayout(name=name, model=model_name, num_joints=arrays["joint_pos"].shape[1], num_bodies=arrays["body_pos_w"].shape[1],
-                          assumed=assumed, quat_order=order or "wxyz", quat_order_from=order_from,
-                          ignored_bodies=[b for b in bodies or [] if b not in model_bodies])
-    if not check:
-        layout.check_skipped = "turned off"
-    elif joints is None or bodies is None:
-        layout.check_skipped = f"the file has no names and its counts are not the {MODEL_NAME}'s"
-    elif missing := [j for j in model_joints if j not in joints]:
-        layout.check_skipped = f"the file lacks {len(missing)} {model_name} joint(s) ({', '.join(missing[:3])}...)"
-    elif root is None and root_name not in bodies:
-        layout.check_skipped = f"the file has neither a qpos root nor the root body {root_name!r}"
-    else:
-        _run_check(layout, model, arrays, root, order, root_name)
-        layout.check.model = model_name
-
-    if layout.quat_order == "xyzw":  # converted once, here
-        arrays["body_quat_w"] = arrays["body_quat_w"][..., [3, 0, 1, 2]]
-        if root is not None:
-            root[0][:, 3:] = root[0][:, [6, 3, 4, 5]]
-    if root is not None and bodies is not None and root_name not in bodies:
-        _add_root_body(arrays, root_name, *root)
-        layout.num_bodies += 1
-        layout.root_from_qpos = root_name
-    return arrays, layout
-
-
-def _run_check(layout: MotionLayout, model: mujoco.MjModel, arrays: dict[str, np.ndarray],
-               root: tuple[np.ndarray, np.ndarray] | None, order: str | None, root_name: str) -> None:
-    """The check in the stated quaternion order, or in both when none is stated (the passing one is taken)."""
-    results = []
-    for o in [order] if order else ["wxyz", "xyzw"]:  # xyzw only tried when wxyz fails
-        results.append((o, _check(model, arrays, None if root is None else root[0], o, root_name)))
-        if results[-1][1].passed:
-            break
-    passing = [r for r in results if r[1].passed]
-    best = passing[0] if passing else min(results, key=lambda r: r[1].pos_error)
-    layout.check = best[1]
-    if order is None:
-        layout.quat_order = best[0]
-        if not passing:
-            layout.quat_order_from = "the closer fit of wxyz and xyzw; neither passes the check"
-        elif best[0] == "wxyz":
-            layout.quat_order_from = "the format's order, confirmed by forward kinematics"
-        else:
-            layout.quat_order_from = "detected by forward kinematics"
-
-
-def enforce(layout: MotionLayout, source: str, notify: bool = True) -> None:
-    """Raise for a failed check; with ``notify``, warn once of what was assumed (names, quaternion order)."""
-    c = layout.check
-    if c is not None and not c.passed:
-        if c.pos_error > FK_POS_TOLERANCE:
-            worst = f"body {c.pos_body!r} is {c.pos_error:.3f} m from where the file has it (frame {c.pos_frame})"
-        else:
-            worst = f"body {c.rot_body!r} is turned {c.rot_error:.3f} rad from the file's (frame {c.rot_frame})"
-        if layout.assumed:
-            why = (f"the file stores no {' / '.join(layout.assumed)} and is not in the {MODEL_NAME} model order "
-                   f"assumed: store the names")
-        else:
-            why = ("joint_names do not match the joint_pos columns, or the file was made for another robot model "
-                   "(check_kinematics=false skips this check)")
-        raise MotionFormatError(
-            f"{source}: forward kinematics of the stored root and joints does not reproduce the stored bodies: "
-            f"{worst}, tolerance {FK_POS_TOLERANCE} m / {FK_ROT_TOLERANCE} rad; {why}"
-        )
-    notes = []
-    if layout.assumed:
-        joints, bodies, _ = _model_names(kinematic_model())
-        order = [f"{len(joints)} joints {joints[0]} .. {joints[-1]}"] if "joint_names" in layout.assumed else []
-        order += [f"{len(bodies)} bodies {bodies[0]} .. {bodies[-1]}"] if "body_names" in layout.assumed else []
-        notes.append(f"no {' / '.join(layout.assumed)} stored; assuming the {MODEL_NAME} model order "
-                     f"({', '.join(order)})")
-    if layout.quat_order_from == "detected by forward kinematics" and layout.quat_order != "wxyz":
-        notes.append(f"quaternions read as {layout.quat_order} (detected by forward kinematics)")
-    if notes and notify:
-        checked = layout.check.summary() if layout.check else f"not checked ({layout.check_skipped})"
-        warnings.warn(f"{source}: {'; '.join(notes)}; {checked}", stacklevel=3)
-
-
-def _split_qpos(arrays: dict[str, np.ndarray], source: str) -> tuple[np.ndarray, np.ndarray]:
-    """Drop the root columns of a qpos layout's joint arrays; returns ``(root qpos [T, 7], root qvel [T, 6])``."""
-    jp, jv = arrays["joint_pos"], arrays["joint_vel"]
-    root_qpos = np.array(jp[:, :7], dtype=np.float64)  # position, quaternion (in the file's order)
-    root_qvel = np.array(jv[:, :6], dtype=np.float64)  # linear (world frame), angular (root frame, MuJoCo's)
-    arrays["joint_pos"], arrays["joint_vel"] = jp[:, 7:], jv[:, 6:]
-    norm = np.linalg.norm(root_qpos[:, 3:], axis=-1)
-    bad = ~np.isfinite(norm) | (np.abs(norm - 1.0) > QUAT_NORM_TOL)
-    if bad.any():
-        frame = int(np.argmax(bad))
-        raise MotionFormatError(
-            f"{source}: field joint_pos (qpos layout): expected a unit root quaternion in columns 3-6 "
-            f"(|q| within {QUAT_NORM_TOL} of 1), found |q| = {norm[frame]:.4g} at frame {frame}"
-        )
-    return root_qpos, root_qvel
-
-
-def _assume_names(arrays: dict[str, np.ndarray], model_joints: list[str], model_bodies: list[str]) -> list[str]:
-    """Name the axes a file left unnamed with the model's order where the counts are the model's."""
-    assumed = []
-    for key, data, names, ndim in (("joint_names", "joint_pos", model_joints, 2),
-                                   ("body_names", "body_pos_w", model_bodies, 3)):
-        a = arrays.get(data)
-        if key not in arrays and getattr(a, "ndim", 0) == ndim and a.shape[1] == len(names):
-            arrays[key] = np.asarray(names)
-            assumed.append(key)
-    return assumed
-
-
-def _add_root_body(arrays: dict[str, np.ndarray], root_name: str, root_qpos: np.ndarray,
-                   root_qvel: np.ndarray) -> None:
-    """Prepend the root body, from a qpos layout's root columns (quaternion wxyz), to a file without it."""
-    from locomimic.utils.math import quat_apply
-
-    quat = root_qpos[:, 3:] / np.linalg.norm(root_qpos[:, 3:], axis=-1, keepdims=True)
-    ang_vel_w = quat_apply(torch.from_numpy(quat), torch.from_numpy(root_qvel[:, 3:])).numpy()
-    root = {"body_pos_w": root_qpos[:, :3], "body_quat_w": quat, "body_lin_vel_w": root_qvel[:, :3],
-            "body_ang_vel_w": ang_vel_w}
-    for key, value in root.items():
-        arrays[key] = np.concatenate([value[:, None].astype(arrays[key].dtype), arrays[key]], axis=1)
-    arrays["body_names"] = np.concatenate([[root_name], arrays["body_names"]])
-
-
-def _stated_quat_order(arrays: dict[str, np.ndarray], source: str, option: str) -> tuple[str | None, str]:
-    """(order or None for detection, where it comes from); the file's ``quat_order`` field is removed."""
-    stated = arrays.pop("quat_order", None)
-    if stated is not None:
-        stated = str(np.asarray(stated).reshape(-1)[0]) if np.asarray(stated).size == 1 else repr(stated.tolist())
-        if stated not in ("wxyz", "xyzw"):
-            raise MotionFormatError(f"{source}: field quat_order: expected 'wxyz' or 'xyzw', found {stated!r}")
-        if option != "auto" and option != stated:
-            raise MotionFormatError(f"{source}: quat_order={option!r}, but the file's quat_order field says {stated!r}")
-        return stated, "the file's quat_order field"
-    if option != "auto":
-        return option, f"quat_order={option}"
-    return None, "the format's default"
-
-
-def _is_qpos_layout(arrays: dict[str, np.ndarray], model_num_joints: int) -> bool:
-    """``joint_pos [T, 7 + J]`` and ``joint_vel [T, 6 + J]``, J the stored names' count (else the G1's)."""
-    jp, jv = arrays.get("joint_pos"), arrays.get("joint_vel")
-    if getattr(jp, "ndim", 0) != 2 or getattr(jv, "ndim", 0) != 2 or jp.shape[0] != jv.shape[0]:
-        return False
-    names = arrays.get("joint_names")
-    J = len(names) if names is not None and np.asarray(names).ndim == 1 else model_num_joints
-    return jp.shape[1] == J + 7 and jv.shape[1] == J + 6
-
-
-def _check(model: mujoco.MjModel, arrays: dict[str, np.ndarray], root_qpos: np.ndarray | None, order: str,
-           root_name: str) -> KinematicCheck:
-    """Forward kinematics on :data:`FK_FRAMES` frames with the file's quaternions read as ``order``."""
-    T = arrays["joint_pos"].shape[0]
-    frames = sorted(set(np.linspace(0, T - 1, min(FK_FRAMES, T)).round().astype(int).tolist()))
-    joints = arrays["joint_names"].tolist()
-    bodies = arrays["body_names"].tolist()
-    wxyz = (lambda q: q) if order == "wxyz" else (lambda q: q[..., [3, 0, 1, 2]])  # noqa: E731
-    free = [j for j in range(model.njnt) if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE)][0]
-    root_adr = int(model.jnt_qposadr[free])
-    columns, adrs = [], []
-    for i, n in enumerate(joints):
-        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)
-        if j >= 0 and int(model.jnt_type[j]) != int(mujoco.mjtJoint.mjJNT_FREE):
-            columns.append(i)
-            adrs.append(int(model.jnt_qposadr[j]))
-    checked = [(i, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n)) for i, n in enumerate(bodies)]
-    checked = [(i, b) for i, b in checked if b > 0]
-    file_ids = np.asarray([i for i, _ in checked])
-    model_ids = np.asarray([b for _, b in checked])
-
-    data = mujoco.MjData(model)
-    pos_fk = np.empty((len(frames), len(checked), 3))
-    quat_fk = np.empty((len(frames), len(checked), 4))
-    for k, t in enumerate(frames):
-        data.qpos[:] = model.qpos0
-        if root_qpos is not None:
-            data.qpos[root_adr:root_adr + 3] = root_qpos[t, :3]
-            data.qpos[root_adr + 3:root_adr + 7] = wxyz(root_qpos[t, 3:])
-        else:
-            r = bodies.index(root_name)
-            data.qpos[root_adr:root_adr + 3] = arrays["body_pos_w"][t, r]
-            data.qpos[root_adr + 3:root_adr + 7] = wxyz(np.asarray(arrays["body_quat_w"][t, r], dtype=np.float64))
-        data.qpos[adrs] = arrays["joint_pos"][t, columns]
-        mujoco.mj_kinematics(model, data)
-        pos_fk[k], quat_fk[k] = data.xpos[model_ids], data.xquat[model_ids]
-    stored_pos = np.asarray(arrays["body_pos_w"][frames][:, file_ids], dtype=np.float64)
-    stored_quat = wxyz(np.asarray(arrays["body_quat_w"][frames][:, file_ids], dtype=np.float64))
-    pos_err = np.linalg.norm(pos_fk - stored_pos, axis=-1)  # [F, B]
-    rot_err = quat_error_magnitude(torch.from_numpy(quat_fk), torch.from_numpy(stored_quat)).numpy()  # [F, B]
-    pf, pb = np.unravel_index(int(np.argmax(pos_err)), pos_err.shape)
-    rf, rb = np.unravel_index(int(np.argmax(rot_err)), rot_err.shape)
-    return KinematicCheck(
-        frames=frames, num_bodies=len(checked),
-        pos_body=bodies[file_ids[pb]], pos_error=float(pos_err[pf, pb]), pos_frame=frames[pf],
-        rot_body=bodies[file_ids[rb]], rot_error=float(rot_err[rf, rb]), rot_frame=frames[rf],
-    )
+    """:func:`locomimic.deploy.motion_layout.read_layout` against :func:`training_model`'s robot."""
+    return read_layout_with(arrays, source, *training_model(arrays), quat_order, check)
