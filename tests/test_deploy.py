@@ -146,11 +146,11 @@ def test_the_deploy_robot_is_the_env_s_robot(tracking, walker):
 def test_clip_reference_interpolates_as_the_motion_library():
     from locomimic.motions import MotionLibrary
     from locomimic.motions.synth import default_walk_clip_path
-    from locomimic.robots.unitree_g1 import BODY_NAMES, JOINT_NAMES
+    from locomimic.robots.unitree_g1 import JOINT_NAMES, g1_model
 
     path = default_walk_clip_path()
     bodies = ["pelvis", "torso_link", "left_wrist_yaw_link"]
-    ref = ClipReference(path, list(JOINT_NAMES), bodies, list(BODY_NAMES), step_dt=0.013)  # between frames
+    ref = ClipReference(path, list(JOINT_NAMES), bodies, g1_model(with_actuators=False), step_dt=0.013)  # between frames
     lib = MotionLibrary([path], joint_names=list(JOINT_NAMES), body_names=bodies)
     for k in (0, 7, 100):
         frame, want = ref.at_step(k), lib.state_at(torch.zeros(1, dtype=torch.long), torch.tensor([k * 0.013]))

@@ -1,8 +1,8 @@
 """The motion reference of a tracking policy, stepped at the control rate from frame 0 of one clip.
 
 Two sources: a motion NPZ (the tracking task's format: ``fps, joint_pos, joint_vel, body_pos_w,
-body_quat_w, body_lin_vel_w, body_ang_vel_w`` plus ``joint_names`` / ``body_names``), read with
-numpy, or the clip baked into a policy exported by :func:`locomimic.tasks.tracking.export.export_policy_with_motion`
+body_quat_w, body_lin_vel_w, body_ang_vel_w`` plus ``joint_names`` / ``body_names``), read and checked by
+the functions training reads it with (:mod:`.motion_layout`, numpy and mujoco), or the clip baked into a policy exported by :func:`locomimic.tasks.tracking.export.export_policy_with_motion`
 (inputs ``obs, time_step``; outputs ``actions`` then the reference at frame ``time_step``).
 
 The clock is the env's: step ``k`` is ``k x step_dt x fps`` frames, held as an exact fraction, and a
@@ -17,11 +17,12 @@ from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from locomimic.deploy.frames import slerp
 from locomimic.deploy.metadata import MetadataError, PolicyMetadata
-from locomimic.utils.config import ConfigError
+from locomimic.deploy.motion_layout import read_motion_file
 
 MOTION_OUTPUTS = ("joint_pos", "joint_vel", "body_pos_w", "body_quat_w", "body_lin_vel_w", "body_ang_vel_w")
 """Reference arrays of a clip frame, in the baked-in policy's output order."""
@@ -82,50 +83,20 @@ class MotionReference:
 
 
 class ClipReference(MotionReference):
-    """A motion NPZ, its joints reordered as ``joint_names`` and its bodies as ``body_names``."""
+    """A motion NPZ read exactly as training reads it (:func:`.motion_layout.read_motion_file`: the same
+    validation and forward-kinematics check, here of the policy's robot ``model``), its joints reordered as
+    ``joint_names`` and its bodies as ``body_names``. ``model_name`` names the robot in messages."""
 
-    def __init__(self, path: str | Path, joint_names: list[str], body_names: list[str],
-                 model_body_names: list[str], step_dt: float):  # fmt: skip
-        path = Path(path)
-        if not path.is_file():
-            raise ConfigError(f"--motion {path}: no such file")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
-        except (OSError, ValueError) as e:
-            raise ConfigError(f"--motion {path}: not a readable NPZ file ({e})") from None
-        missing = [k for k in ("fps", *MOTION_OUTPUTS) if k not in arrays]
-        if missing:
-            raise ConfigError(f"--motion {path}: lacks the arrays {missing}")
-        j_idx = _name_index(arrays.get("joint_names"), joint_names, arrays["joint_pos"].shape[1], "joint", path)
-        file_bodies = arrays.get("body_names", model_body_names)
-        b_idx = _name_index(file_bodies, body_names, arrays["body_pos_w"].shape[1], "body", path)
-        self._arrays = {
-            k: arrays[k][:, j_idx if k.startswith("joint") else b_idx].astype(np.float64) for k in MOTION_OUTPUTS
-        }
+    def __init__(self, path: str | Path, joint_names: list[str], body_names: list[str], model: mujoco.MjModel,
+                 step_dt: float, model_name: str = "policy's robot"):  # fmt: skip
+        clip = read_motion_file(path, lambda arrays: (model, model_name), joint_names, body_names)
+        self._arrays = {k: clip.arrays[k].astype(np.float64) for k in MOTION_OUTPUTS}
         self.body_names = list(body_names)
-        fps = float(np.asarray(arrays["fps"]).reshape(-1)[0])
-        super().__init__(fps, arrays["joint_pos"].shape[0], step_dt, str(path))
+        super().__init__(clip.fps, clip.arrays["joint_pos"].shape[0], step_dt, str(path))
 
     def _frames(self, i0: int, i1: int) -> tuple[MotionFrame, MotionFrame]:
         a = self._arrays
         return tuple(MotionFrame(self.body_names, *(a[k][i] for k in MOTION_OUTPUTS)) for i in (i0, i1))
-
-
-def _name_index(file_names, wanted: list[str], count: int, what: str, path: Path) -> list[int]:
-    """Indices of ``wanted`` in the file's names; a file without names must have exactly the wanted ones
-    in order (a bare BeyondMimic clip), bodies then being the robot's in model order."""
-    if file_names is None:
-        if count != len(wanted):
-            raise ConfigError(f"--motion {path}: no {what}_names and {count} {what}s; expected {len(wanted)}")
-        return list(range(count))
-    names = [str(n) for n in file_names]
-    if len(names) != count:
-        raise ConfigError(f"--motion {path}: {len(names)} {what}_names for {count} {what}s")
-    lacking = [n for n in wanted if n not in names]
-    if lacking:
-        raise ConfigError(f"--motion {path}: {what}s {lacking} are not in the clip (it has {names})")
-    return [names.index(n) for n in wanted]
 
 
 class BakedReference(MotionReference):

@@ -35,6 +35,9 @@ class Sim2Sim:
     def __init__(self, policy: str | Path, motion: str | Path | None = None, mjcf: str | Path | None = None):
         self.session, self.meta = open_policy(policy)
         meta = self.meta
+        if motion is not None and not meta.is_tracking:
+            raise ConfigError(f"--motion {motion}: {meta.path} tracks no motion (its metadata has no "
+                              f"'anchor_body_name'); run it without --motion")  # fmt: skip
         self.robot = DeployRobot(meta, mjcf)
         self.observations = ObservationBuilder(meta)
         width = self.session.get_inputs()[0].shape[-1]
@@ -58,8 +61,8 @@ class Sim2Sim:
         root = robot.model.body(robot.root_body_id).name
         if motion is not None:
             names = list(dict.fromkeys((root, self.anchor_body_name, *meta.strings("body_names", "the reference"))))
-            bodies = [robot.model.body(i).name for i in range(1, robot.model.nbody)]
-            return ClipReference(motion, robot.model_joint_names, names, bodies, robot.step_dt)
+            return ClipReference(motion, robot.model_joint_names, names, robot.model, robot.step_dt,
+                                 model_name=f"robot of {meta.path.name}")
         if "time_step" not in self._inputs:
             trained = meta.props.get("motion_files", "?")
             raise ConfigError(f"{meta.path}: a tracking policy without a baked-in clip needs --motion CLIP "
