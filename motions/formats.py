@@ -107,7 +107,7 @@ def load_npz(path: str | Path, joint_names: Sequence[str] | None = None, body_na
              quat_order: str = "auto", check_kinematics: bool = True) -> MotionClip:
     """Read, validate and check a motion NPZ; optionally select/reorder joints and bodies by name.
 
-    The file's layout is detected and its forward kinematics checked on a few frames (see
+    The file's layout is detected and its forward kinematics checked on every frame (see
     :mod:`locomimic.motions.layout`); ``quat_order`` (``auto``, ``wxyz``, ``xyzw``) says how its
     quaternions are stored when the file does not. A requested name the file lacks fails. A file
     without names is accepted with a warning when the requested count matches its arrays (the order

@@ -15,7 +15,6 @@ import mujoco
 import numpy as np
 
 from locomimic.deploy.motion_layout import (  # noqa: F401  (re-exported: the training side's names)
-    FK_FRAMES,
     FK_POS_TOLERANCE,
     FK_ROT_TOLERANCE,
     QUAT_ORDERS,

@@ -75,7 +75,7 @@ def test_our_own_file_passes_the_check_quietly(tmp_path, walk):
         warnings.simplefilter("error")
         clip = load_npz(path)
     assert clip.layout.name == "named" and clip.layout.assumed == [] and clip.layout.quat_order == "wxyz"
-    assert clip.layout.check.passed and clip.layout.check.num_bodies == 30 and len(clip.layout.check.frames) == 5
+    assert clip.layout.check.passed and clip.layout.check.num_bodies == 30 and clip.layout.check.num_frames == 60
     assert clip.layout.check.pos_error < 1e-5  # float32 storage
 
 
@@ -83,7 +83,7 @@ def test_mjlab_file_without_names_assumes_the_g1_order_says_so_and_checks_it(tmp
     path = write(tmp_path / "mjlab.npz", walk, joint_names=None, body_names=None)
     notice = (r"mjlab\.npz: no joint_names / body_names stored; assuming the G1 model order \(29 joints "
               r"left_hip_pitch_joint \.\. right_wrist_yaw_joint, 30 bodies pelvis \.\. right_wrist_yaw_link\); "
-              r"forward kinematics agrees on 5 frames")
+              r"forward kinematics agrees on 60 frames")
     with pytest.warns(UserWarning, match=notice) as caught:
         clip = load_npz(path, joint_names=JOINT_NAMES, body_names=BODY_NAMES)
     assert len(caught) == 1 and "\n" not in str(caught[0].message)  # one line
@@ -188,14 +188,14 @@ def test_info_prints_the_layout_and_the_check(tmp_path, walk, capsys):
     assert "root:     'pelvis' not among the bodies: its arrays are the qpos root's" in out
     ignored = next(line for line in out.splitlines() if line.startswith("ignored:"))
     assert ignored.startswith("ignored:  3 bodies not in the G1: ") and all(b in ignored for b in EXTRA_BODIES)
-    assert re.search(r"check: +forward kinematics of the G1 on 5 frames agrees with 29 stored bodies", out)
+    assert re.search(r"check: +forward kinematics of the G1 on 60 frames agrees with 29 stored bodies", out)
 
     names = walk["joint_names"].copy()
     names[[0, 3]] = names[[3, 0]]
     bad = write(tmp_path / "bad.npz", walk, joint_names=names)
     assert motion_cli(["info", bad]) == 2
     captured = capsys.readouterr()
-    assert re.search(r"check: +forward kinematics of the G1 on 5 frames disagrees", captured.out)
+    assert re.search(r"check: +forward kinematics of the G1 on 60 frames disagrees", captured.out)
     assert captured.err.startswith(f"locomimic-motion info: error: {bad}: forward kinematics")
     assert len(captured.err.strip().splitlines()) == 1
     assert motion_cli(["info", bad, "--no-check"]) == 0

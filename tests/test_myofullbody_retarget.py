@@ -139,4 +139,4 @@ def test_motion_cli_retargets_and_checks(g1_walk, tmp_path, capsys):
     out = tmp_path / "walk_myofullbody.npz"
     assert f"wrote {out}: 101 frames at 50 fps" in capsys.readouterr().out
     assert main(["info", str(out)]) == 0
-    assert "forward kinematics of the MyoFullBody on 5 frames agrees with 101 stored bodies" in capsys.readouterr().out
+    assert "forward kinematics of the MyoFullBody on 101 frames agrees with 101 stored bodies" in capsys.readouterr().out

@@ -43,8 +43,6 @@ FK_POS_TOLERANCE = 0.02
 moves bodies by decimetres."""
 FK_ROT_TOLERANCE = 0.1
 """Largest body orientation error [rad] of the check."""
-FK_FRAMES = 5
-"""Frames checked, spread evenly from the first to the last."""
 
 
 def model_names(model: mujoco.MjModel) -> tuple[list[str], list[str], str]:
@@ -58,9 +56,9 @@ def model_names(model: mujoco.MjModel) -> tuple[list[str], list[str], str]:
 
 @dataclass(kw_only=True)
 class KinematicCheck:
-    """Forward kinematics against the stored bodies on ``frames``; errors are the worst over those frames."""
+    """Forward kinematics against the stored bodies on every frame; errors are the worst over the clip."""
 
-    frames: list[int]
+    num_frames: int
     num_bodies: int
     model: str
     """The robot whose forward kinematics ran (``G1``, ``MyoFullBody``, the policy's robot ...)."""
@@ -77,12 +75,12 @@ class KinematicCheck:
 
     def summary(self) -> str:
         verdict = "agrees" if self.passed else "disagrees"
-        return (f"forward kinematics {verdict} on {len(self.frames)} frames (worst {self.pos_error:.2g} m, "
+        return (f"forward kinematics {verdict} on {self.num_frames} frames (worst {self.pos_error:.2g} m, "
                 f"{self.rot_error:.2g} rad)")
 
     def describe(self) -> str:
         verdict = "agrees" if self.passed else "disagrees"
-        return (f"forward kinematics of the {self.model} on {len(self.frames)} frames {verdict} with {self.num_bodies} "
+        return (f"forward kinematics of the {self.model} on {self.num_frames} frames {verdict} with {self.num_bodies} "
                 f"stored bodies: worst position {self.pos_body} {self.pos_error:.3g} m, worst orientation "
                 f"{self.rot_body} {self.rot_error:.3g} rad (tolerance {FK_POS_TOLERANCE} m, {FK_ROT_TOLERANCE} rad)")
 
@@ -330,9 +328,13 @@ def _is_qpos_layout(arrays: dict[str, np.ndarray], model_num_joints: int) -> boo
 
 def _check(model: mujoco.MjModel, model_name: str, arrays: dict[str, np.ndarray], root_qpos: np.ndarray | None,
            order: str, root_name: str) -> KinematicCheck:
-    """Forward kinematics on :data:`FK_FRAMES` frames with the file's quaternions read as ``order``."""
+    """Forward kinematics of every frame with the file's quaternions read as ``order``.
+
+    Every frame, not a sample: a wrong stretch of a few seconds (two joints swapped while a dancer turns)
+    is as impossible a reference as a wrong file. One ``mj_kinematics`` a frame, about 0.1 s a minute of a
+    50 fps G1 clip (docs/reliability.md).
+    """
     T = arrays["joint_pos"].shape[0]
-    frames = sorted(set(np.linspace(0, T - 1, min(FK_FRAMES, T)).round().astype(int).tolist()))
     joints = arrays["joint_names"].tolist()
     bodies = arrays["body_names"].tolist()
     wxyz = (lambda q: q) if order == "wxyz" else (lambda q: q[..., [3, 0, 1, 2]])  # noqa: E731
@@ -349,29 +351,29 @@ def _check(model: mujoco.MjModel, model_name: str, arrays: dict[str, np.ndarray]
     file_ids = np.asarray([i for i, _ in checked])
     model_ids = np.asarray([b for _, b in checked])
 
+    qpos = np.tile(model.qpos0, (T, 1))  # [T, nq]
+    if root_qpos is not None:
+        qpos[:, root_adr:root_adr + 3] = root_qpos[:, :3]
+        qpos[:, root_adr + 3:root_adr + 7] = wxyz(root_qpos[:, 3:])
+    else:
+        r = bodies.index(root_name)
+        qpos[:, root_adr:root_adr + 3] = arrays["body_pos_w"][:, r]
+        qpos[:, root_adr + 3:root_adr + 7] = wxyz(np.asarray(arrays["body_quat_w"][:, r], dtype=np.float64))
+    qpos[:, adrs] = arrays["joint_pos"][:, columns]
     data = mujoco.MjData(model)
-    pos_fk = np.empty((len(frames), len(checked), 3))
-    quat_fk = np.empty((len(frames), len(checked), 4))
-    for k, t in enumerate(frames):
-        data.qpos[:] = model.qpos0
-        if root_qpos is not None:
-            data.qpos[root_adr:root_adr + 3] = root_qpos[t, :3]
-            data.qpos[root_adr + 3:root_adr + 7] = wxyz(root_qpos[t, 3:])
-        else:
-            r = bodies.index(root_name)
-            data.qpos[root_adr:root_adr + 3] = arrays["body_pos_w"][t, r]
-            data.qpos[root_adr + 3:root_adr + 7] = wxyz(np.asarray(arrays["body_quat_w"][t, r], dtype=np.float64))
-        data.qpos[adrs] = arrays["joint_pos"][t, columns]
+    xpos, xquat = np.empty((T, model.nbody, 3)), np.empty((T, model.nbody, 4))
+    for t in range(T):
+        data.qpos[:] = qpos[t]
         mujoco.mj_kinematics(model, data)
-        pos_fk[k], quat_fk[k] = data.xpos[model_ids], data.xquat[model_ids]
-    stored_pos = np.asarray(arrays["body_pos_w"][frames][:, file_ids], dtype=np.float64)
-    stored_quat = wxyz(np.asarray(arrays["body_quat_w"][frames][:, file_ids], dtype=np.float64))
-    pos_err = np.linalg.norm(pos_fk - stored_pos, axis=-1)  # [F, B]
-    rot_err = quat_error_magnitude(quat_fk, stored_quat)  # [F, B]
+        xpos[t], xquat[t] = data.xpos, data.xquat
+    stored_pos = np.asarray(arrays["body_pos_w"][:, file_ids], dtype=np.float64)
+    stored_quat = wxyz(np.asarray(arrays["body_quat_w"][:, file_ids], dtype=np.float64))
+    pos_err = np.linalg.norm(xpos[:, model_ids] - stored_pos, axis=-1)  # [T, B]
+    rot_err = quat_error_magnitude(xquat[:, model_ids], stored_quat)  # [T, B]
     pf, pb = np.unravel_index(int(np.argmax(pos_err)), pos_err.shape)
     rf, rb = np.unravel_index(int(np.argmax(rot_err)), rot_err.shape)
     return KinematicCheck(
-        frames=frames, num_bodies=len(checked), model=model_name,
-        pos_body=bodies[file_ids[pb]], pos_error=float(pos_err[pf, pb]), pos_frame=frames[pf],
-        rot_body=bodies[file_ids[rb]], rot_error=float(rot_err[rf, rb]), rot_frame=frames[rf],
+        num_frames=T, num_bodies=len(checked), model=model_name,
+        pos_body=bodies[file_ids[pb]], pos_error=float(pos_err[pf, pb]), pos_frame=int(pf),
+        rot_body=bodies[file_ids[rb]], rot_error=float(rot_err[rf, rb]), rot_frame=int(rf),
     )
