@@ -124,7 +124,7 @@ def load_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Read a retargeted LAFAN1 G1 CSV (no header; one frame a row).
 
     Returns ``root_pos [T, 3]``, ``root_quat [T, 4]`` (**wxyz**, converted from the file's xyzw and
-    normalized) and ``joint_pos [T, 29]`` in the G1 joint order, all float64.
+    normalized; a norm more than :data:`QUAT_NORM_TOL` from 1 is refused, naming the line) and ``joint_pos [T, 29]`` in the G1 joint order, all float64.
     """
     path = Path(path)
     source = str(path)
@@ -159,10 +159,12 @@ def load_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         )
     quat_xyzw = table[:, 3:7]
     norm = np.linalg.norm(quat_xyzw, axis=1)
-    if (norm < 0.5).any():
-        i = int(np.argmax(norm < 0.5))
+    off = np.abs(norm - 1.0) > QUAT_NORM_TOL  # rounding of printed digits is normalised; more is a wrong file
+    if off.any():
+        i = int(np.argmax(off))
         raise MotionFormatError(
-            f"{source}:{lines[i]}: expected a unit root quaternion (columns 4-7), found norm {norm[i]:.3g}"
+            f"{source}:{lines[i]}: expected a unit root quaternion (columns 4-7, |q| within {QUAT_NORM_TOL:g} of 1), "
+            f"found |q| = {norm[i]:.4g}"
         )
     root_quat = quat_xyzw[:, [3, 0, 1, 2]] / norm[:, None]
     return table[:, 0:3].copy(), root_quat, table[:, 7:].copy()
