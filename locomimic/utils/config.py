@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import os
 import re
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 
 class ConfigError(ValueError):
@@ -100,3 +102,29 @@ class DictConfigMixin:
                 failed.append(f"{rule} (got {', '.join(f'{n}={getattr(self, n)!r}' for n in names)})")
         if failed:
             raise ValueError(f"{type(self).__name__}: invalid values, expected {'; '.join(failed)}")
+
+
+def writable_file(path: str | Path, field: str, shown: str | Path | None = None) -> Path:
+    """``path`` if this process can write a file there: not a folder, in a folder :func:`writable_folder` accepts."""
+    p = Path(path).expanduser()
+    if p.is_dir():
+        raise ConfigError(f"{field}={str(path if shown is None else shown)!r}: {str(p)!r} is a folder, expected a file")
+    writable_folder(p.parent, field, path if shown is None else shown)
+    return p
+
+
+@contextlib.contextmanager
+def replaced_on_success(path: str | Path) -> Iterator[Path]:
+    """A temporary file beside ``path`` (same suffix, for writers that read it) to write in the block; renamed
+    over ``path`` when the block ends, deleted when it raises, so no half-written ``path`` is ever left."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; an output is for sharing
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
