@@ -2,17 +2,21 @@
 
 ``sim2sim`` runs the exported policy in classic MuJoCo (one world, the C engine) from the file's
 metadata alone and prints its episode: length, falls, distance and, for tracking policies, the
-tracking errors of every second. It imports neither torch nor MuJoCo Warp.
+tracking errors of every second. It imports neither torch nor MuJoCo Warp. A bad argument (a duration that
+is not positive and finite, an output path that cannot be written) is refused before mujoco and onnxruntime
+are imported; a bad policy or clip before the episode; ``--output`` and ``--video`` are renamed into place
+when done, so a failed run leaves neither.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
-from locomimic.utils.config import ConfigError, report_error
+from locomimic.utils.config import ConfigError, replaced_on_success, report_error, writable_file
 
 PROG = "locomimic-deploy"
 
@@ -29,21 +33,35 @@ def main(argv: list[str] | None = None) -> int:
     sim.add_argument("--mjcf", type=Path, default=None, help="robot MJCF instead of the one in the metadata")
     sim.add_argument("--output", type=Path, default=None, help="also write the report as JSON")
     args = parser.parse_args(argv)
+    try:
+        _check_arguments(args)
+    except ConfigError as e:
+        return report_error(PROG, e)
 
     from locomimic.deploy import format_report, run_sim2sim
 
     try:
-        if args.seconds <= 0:
-            raise ConfigError(f"--seconds {args.seconds:g}: expected a positive duration")
         report = run_sim2sim(args.policy, args.motion, args.seconds, args.video, args.mjcf)
     except ConfigError as e:
         return report_error(PROG, e)
     print(format_report(report))
     if args.output is not None:
-        args.output.parent.mkdir(parents=True, exist_ok=True)
-        args.output.write_text(json.dumps(report, indent=2))
+        with replaced_on_success(args.output) as tmp:
+            tmp.write_text(json.dumps(report, indent=2))
         print(f"wrote {args.output}")
     return 0
+
+
+def _check_arguments(args: argparse.Namespace) -> None:
+    """What can be refused before mujoco and onnxruntime are imported: the duration and the output paths.
+    (At least one control step is checked once the policy's ``step_dt`` is read.)"""
+    if not (math.isfinite(args.seconds) and args.seconds > 0):
+        raise ConfigError(f"--seconds {args.seconds:g}: expected a positive, finite duration [s]")
+    if args.video is not None and args.video.suffix.lower() != ".mp4":
+        raise ConfigError(f"--video={str(args.video)!r}: expected a .mp4 file")
+    for flag, path in (("--output", args.output), ("--video", args.video)):
+        if path is not None:
+            writable_file(path, flag)
 
 
 if __name__ == "__main__":

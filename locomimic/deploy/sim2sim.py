@@ -14,6 +14,8 @@ the robot falls (a training termination holds) or, for a tracking policy, the cl
 
 from __future__ import annotations
 
+import contextlib
+import math
 import time
 from pathlib import Path
 from typing import Any
@@ -25,7 +27,7 @@ from locomimic.deploy.metrics import ERROR_UNITS, FallDetector, TrackingErrors
 from locomimic.deploy.motion import BakedReference, ClipReference, MotionReference
 from locomimic.deploy.observations import DeployState, ObservationBuilder
 from locomimic.deploy.robot import DeployRobot
-from locomimic.utils.config import ConfigError
+from locomimic.utils.config import ConfigError, replaced_on_success
 
 
 class Sim2Sim:
@@ -95,34 +97,42 @@ class Sim2Sim:
         return self.session.run(["actions"], feeds)[0][0].astype(np.float64)
 
     def run(self, seconds: float = 10.0, video: str | Path | None = None) -> dict[str, Any]:
-        """One episode of at most ``seconds``; returns the report (see :func:`format_report`)."""
+        """One episode of at most ``seconds`` (at least one control step); returns the report (see
+        :func:`format_report`). ``video`` (an MP4) is written beside itself and renamed when the episode ends,
+        so an episode that fails or is interrupted leaves none."""
         robot, t0 = self.robot, time.perf_counter()
+        if not (math.isfinite(seconds) and seconds >= robot.step_dt * (1 - 1e-9)):
+            raise ConfigError(f"--seconds {seconds:g}: expected at least one control step of {self.meta.path} "
+                              f"({robot.step_dt:g} s)")  # fmt: skip
+        if video is not None and Path(video).suffix.lower() != ".mp4":
+            raise ConfigError(f"--video={str(video)!r}: expected a .mp4 file")
         steps = int(round(seconds / robot.step_dt))
         ended_by = "time"
         if self.reference is not None and self.reference.num_steps < steps:
             steps, ended_by = self.reference.num_steps, "clip_end"
         state = self.start()
         x0 = float(robot.root_pos_w[0])
-        recorder = _Recorder(robot, video) if video is not None else None
         errors: list[dict[str, float]] = []
         done = 0
-        for k in range(steps):
-            action = self.act(state, k)
-            robot.step(action)
-            done = k + 1
-            if self.tracking_errors is not None:
-                errors.append(self.tracking_errors(state))
-            if recorder is not None:
-                recorder.frame(k)
-            fell = self.falls(state)
-            if fell:
-                ended_by = fell[0]
-                break
-            state.last_action = action
-            if self.reference is not None:
-                state.reference = self.reference.at_step(k + 1)
-        if recorder is not None:
-            recorder.close()
+        with contextlib.ExitStack() as outputs:
+            recorder = None
+            if video is not None:
+                recorder = outputs.enter_context(_Recorder(robot, outputs.enter_context(replaced_on_success(video))))
+            for k in range(steps):
+                action = self.act(state, k)
+                robot.step(action)
+                done = k + 1
+                if self.tracking_errors is not None:
+                    errors.append(self.tracking_errors(state))
+                if recorder is not None:
+                    recorder.frame(k)
+                fell = self.falls(state)
+                if fell:
+                    ended_by = fell[0]
+                    break
+                state.last_action = action
+                if self.reference is not None:
+                    state.reference = self.reference.at_step(k + 1)
         report: dict[str, Any] = {
             "policy": str(self.meta.path), "seconds": float(seconds), "episode_steps": done,
             "episode_s": done * robot.step_dt, "falls": int(ended_by not in ("time", "clip_end")), "ended_by": ended_by,
@@ -178,18 +188,15 @@ def format_report(r: dict[str, Any]) -> str:
 
 
 class _Recorder:
-    """An MP4 of the episode, a side view following the robot's root (at most 50 frames a second)."""
+    """An MP4 of the episode at ``path``, a side view following the robot's root (at most 50 frames a second);
+    a context manager that closes it."""
 
-    def __init__(self, robot: DeployRobot, path: str | Path, width: int = 640, height: int = 480):
+    def __init__(self, robot: DeployRobot, path: Path, width: int = 640, height: int = 480):
         import imageio.v2 as imageio
         import mujoco
 
         from locomimic.utils.gl import gl_backend
 
-        path = Path(path)
-        if path.suffix.lower() != ".mp4":
-            raise ConfigError(f"--video {path}: expected a .mp4 file")
-        path.parent.mkdir(parents=True, exist_ok=True)
         gl_backend()
         self.robot = robot
         self.every = max(1, int(round(0.02 / robot.step_dt)))
@@ -205,6 +212,9 @@ class _Recorder:
         self.renderer.update_scene(self.robot.data, self.camera)
         self.writer.append_data(self.renderer.render())
 
-    def close(self) -> None:
+    def __enter__(self) -> _Recorder:
+        return self
+
+    def __exit__(self, *exc) -> None:
         self.writer.close()
         self.renderer.close()
