@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from locomimic.motions.formats import MotionClip, load_npz
+from locomimic.utils.config import replaced_on_success
 from locomimic.utils.gl import gl_backend
 
 GHOST_RGBA = (0.35, 0.65, 1.0, 0.35)
@@ -166,9 +167,12 @@ def render_clip(
             camera.lookat[:] = lookat[i]
             renderer.update_scene(data, camera)
             images.append(renderer.render().copy())
-    out = Path(out_path)
-    is_folder = str(out_path).endswith(("/", os.sep)) or out.is_dir() or not out.suffix
-    return _write(images, out, is_folder, fps)
+    return _write(images, Path(out_path), output_is_folder(out_path), fps)
+
+
+def output_is_folder(out_path: str | Path) -> bool:
+    """Whether :func:`render_clip` writes PNG frames into ``out_path`` (a folder) rather than one file."""
+    return str(out_path).endswith(("/", os.sep)) or Path(out_path).is_dir() or not Path(out_path).suffix
 
 
 def _write_pngs(images: list[np.ndarray], folder: Path, stem: str) -> Path:
@@ -187,8 +191,8 @@ def _write(images: list[np.ndarray], out: Path, is_folder: bool, fps: float) -> 
         if len(images) == 1:
             from PIL import Image
 
-            out.parent.mkdir(parents=True, exist_ok=True)
-            Image.fromarray(images[0]).save(out)
+            with replaced_on_success(out) as tmp:
+                Image.fromarray(images[0]).save(tmp)
             return out
         return _write_pngs(images, out.parent, out.stem)
     try:
@@ -197,6 +201,6 @@ def _write(images: list[np.ndarray], out: Path, is_folder: bool, fps: float) -> 
         folder = out.with_suffix("")
         warnings.warn(f"render_clip: imageio is not installed; wrote PNG frames to {folder}/ instead of {out}")
         return _write_pngs(images, folder, "frame")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    imageio.mimsave(out, images, fps=fps)
+    with replaced_on_success(out) as tmp:  # same suffix: imageio picks the format by it
+        imageio.mimsave(tmp, images, fps=fps)
     return out

@@ -226,6 +226,7 @@ def test_cli_render_passes_paths(tmp_path, monkeypatch, capsys):
     calls = []
     fake = types.ModuleType("locomimic.motions.render")
     fake.render_clip = lambda clip_path, out_path: calls.append((Path(clip_path), Path(out_path)))
+    fake.output_is_folder = lambda out_path: False  # the command checks the output before rendering
     monkeypatch.setitem(sys.modules, "locomimic.motions.render", fake)
     assert motion_cli(["render", str(tmp_path / "clip.npz")]) == 0
     assert motion_cli(["render", str(tmp_path / "clip.npz"), "-o", str(tmp_path / "v.mp4")]) == 0

@@ -7,39 +7,43 @@
     locomimic-motion render clip.npz -o clip.mp4
     locomimic-motion info clip.npz
 
-A bad input (missing or malformed file, failed download) prints one line and exits with status 2.
+A bad input (missing or malformed file, failed download) prints one line and exits with status 2; an
+output (``-o``, ``--cache``) that cannot be written is refused before the work, and outputs are written
+beside themselves and renamed when done.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
 from locomimic.motions.fetch import MotionFetchError
-from locomimic.utils.config import report_error
+from locomimic.utils.config import report_error, writable_file, writable_folder
 
 PROG = "locomimic-motion"
 
 
 def _positive(text: str) -> float:
     value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, found {text}")
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, found {text}")
     return value
 
 
 def _convert(args: argparse.Namespace) -> None:
     from locomimic.motions.convert import convert_csv
 
-    out = args.output or Path(args.input).with_suffix(".npz")
+    out = writable_file(args.output or Path(args.input).with_suffix(".npz"), "--output")
     clip = convert_csv(args.input, out, input_fps=args.input_fps, output_fps=args.output_fps, progress=True)
     print(f"wrote {out}: {clip.num_frames} frames at {clip.fps:g} fps ({clip.duration:.2f} s)")
 
 
 def _fetch(args: argparse.Namespace) -> None:
-    from locomimic.motions.fetch import fetch_lafan1
+    from locomimic.motions.fetch import default_cache_dir, fetch_lafan1
 
+    writable_folder(args.cache or default_cache_dir(), "--cache")
     print(fetch_lafan1(args.name, cache_dir=args.cache, base_url=args.url, output_fps=args.output_fps))
 
 
@@ -47,6 +51,7 @@ def _synth(args: argparse.Namespace) -> None:
     from locomimic.motions.formats import save_npz
     from locomimic.motions.synth import synthesize_walk_clip
 
+    writable_file(args.output, "--output")
     clip = synthesize_walk_clip(duration_s=args.duration)
     save_npz(clip, args.output)
     print(f"wrote {args.output}: {clip.num_frames} frames at {clip.fps:g} fps ({clip.duration:.2f} s)")
@@ -55,16 +60,18 @@ def _synth(args: argparse.Namespace) -> None:
 def _retarget(args: argparse.Namespace) -> None:
     from locomimic.motions.retarget import retarget_file
 
-    out = args.output or Path(args.input).with_name(Path(args.input).stem + "_myofullbody.npz")
+    out = writable_file(args.output or Path(args.input).with_name(Path(args.input).stem + "_myofullbody.npz"),
+                        "--output")
     clip = retarget_file(args.input, out, input_fps=args.input_fps, output_fps=args.output_fps, progress=True)
     print(f"wrote {out}: {clip.num_frames} frames at {clip.fps:g} fps ({clip.duration:.2f} s), "
           f"{len(clip.joint_names)} MyoFullBody joints")
 
 
 def _render(args: argparse.Namespace) -> None:
-    from locomimic.motions.render import render_clip
+    from locomimic.motions.render import output_is_folder, render_clip
 
     out = args.output or Path(args.clip).with_suffix(".mp4")
+    (writable_folder if output_is_folder(out) else writable_file)(out, "--output")
     render_clip(args.clip, out)
     print(f"wrote {out}")
 
