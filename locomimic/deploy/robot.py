@@ -26,18 +26,29 @@ _HINGE_SLIDE = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLID
 def robot_spec(meta: PolicyMetadata, mjcf: str | Path | None = None) -> mujoco.MjSpec:
     """The robot's MjSpec: ``mjcf`` when given, else the metadata's embedded or named MJCF."""
     if mjcf is not None:
-        return mujoco.MjSpec.from_file(str(mjcf))
+        if not Path(mjcf).is_file():
+            raise MetadataError(f"--mjcf {mjcf}: no such file")
+        return _parsed(lambda: mujoco.MjSpec.from_file(str(mjcf)), f"--mjcf {mjcf}")
     if "robot_mjcf" in meta:
-        return mujoco.MjSpec.from_string(meta.text("robot_mjcf"))
+        return _parsed(lambda: mujoco.MjSpec.from_string(meta.text("robot_mjcf")),
+                       f"{meta.path}: metadata field 'robot_mjcf'")  # fmt: skip
     if "robot_mjcf_file" in meta:
         path = Path(meta.text("robot_mjcf_file"))
         path = path if path.is_absolute() else meta.path.parent / path
         if not path.is_file():
             raise MetadataError(f"{meta.path}: metadata field 'robot_mjcf_file' names {str(path)!r}, "
                                 f"which does not exist")  # fmt: skip
-        return mujoco.MjSpec.from_file(str(path))
+        return _parsed(lambda: mujoco.MjSpec.from_file(str(path)), f"{meta.path}: metadata field 'robot_mjcf_file'")
     raise MetadataError(f"{meta.path}: metadata field 'robot_mjcf' is missing (needed for the robot model; "
                         f"or pass --mjcf)")  # fmt: skip
+
+
+def _parsed(parse, source: str) -> mujoco.MjSpec:
+    """``parse()``, MuJoCo's refusal of the MJCF as one line naming ``source``."""
+    try:
+        return parse()
+    except ValueError as e:
+        raise MetadataError(f"{source}: not a loadable MJCF ({' '.join(str(e).split())})") from None
 
 
 class DeployRobot:
@@ -77,7 +88,7 @@ class DeployRobot:
                 friction=friction, rgba=(0.35, 0.4, 0.45, 1.0),
             )
         spec.worldbody.add_light(pos=(0, 0, 3), dir=(0, 0, -1), type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
-        self.model = spec.compile()
+        self.model = _parsed(spec.compile, f"--mjcf {mjcf}" if mjcf is not None else f"{meta.path}: the robot MJCF")
         self.data = mujoco.MjData(self.model)
         m = self.model
 
