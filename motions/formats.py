@@ -131,22 +131,26 @@ def load_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if not path.is_file():
         raise MotionFormatError(f"{source}: motion file not found")
     rows, lines = [], []
-    with open(path, encoding="utf-8") as f:
-        for lineno, line in enumerate(f, start=1):
-            line = line.strip()
-            if not line:
-                continue
-            cells = line.split(",")
-            if len(cells) != CSV_NUM_COLUMNS:
-                raise MotionFormatError(
-                    f"{source}:{lineno}: expected {CSV_NUM_COLUMNS} columns (root xyz, root quat xyzw, "
-                    f"{CSV_NUM_JOINTS} joints), found {len(cells)}"
-                )
-            try:
-                rows.append([float(c) for c in cells])
-            except ValueError as e:
-                raise MotionFormatError(f"{source}:{lineno}: not a number ({e})") from e
-            lines.append(lineno)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise MotionFormatError(f"{source}: expected a UTF-8 text CSV, found bytes that are not ({e.reason} at "
+                                f"byte {e.start})") from None
+    for lineno, line in enumerate(text.split("\n"), start=1):
+        line = line.strip()
+        if not line:
+            continue
+        cells = line.split(",")
+        if len(cells) != CSV_NUM_COLUMNS:
+            raise MotionFormatError(
+                f"{source}:{lineno}: expected {CSV_NUM_COLUMNS} columns (root xyz, root quat xyzw, "
+                f"{CSV_NUM_JOINTS} joints), found {len(cells)}"
+            )
+        try:
+            rows.append([float(c) for c in cells])
+        except ValueError as e:
+            raise MotionFormatError(f"{source}:{lineno}: not a number ({e})") from e
+        lines.append(lineno)
     if not rows:
         raise MotionFormatError(f"{source}: expected at least 1 frame, found an empty file")
     table = np.asarray(rows, dtype=np.float64)

@@ -39,6 +39,9 @@ def read_arrays(path: str | Path) -> dict[str, np.ndarray]:
     path = Path(path)
     if not path.is_file():
         raise MotionFormatError(f"{path}: motion file not found")
+    with open(path, "rb") as f:
+        if f.read(4) not in (b"PK\x03\x04", b"PK\x05\x06"):  # np.load would read a .npy, or try pickle
+            raise MotionFormatError(f"{path}: not a readable NPZ file (expected a zip archive of .npy arrays)")
     try:
         with np.load(path, allow_pickle=False) as data:
             return {k: data[k] for k in data.files}
