@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from locomimic.motions.formats import MotionClip, load_npz
-from locomimic.utils.config import replaced_on_success
+from locomimic.utils.files import atomic_path
 from locomimic.utils.gl import gl_backend
 
 GHOST_RGBA = (0.35, 0.65, 1.0, 0.35)
@@ -191,7 +191,7 @@ def _write(images: list[np.ndarray], out: Path, is_folder: bool, fps: float) -> 
         if len(images) == 1:
             from PIL import Image
 
-            with replaced_on_success(out) as tmp:
+            with atomic_path(out) as tmp:
                 Image.fromarray(images[0]).save(tmp)
             return out
         return _write_pngs(images, out.parent, out.stem)
@@ -201,6 +201,6 @@ def _write(images: list[np.ndarray], out: Path, is_folder: bool, fps: float) -> 
         folder = out.with_suffix("")
         warnings.warn(f"render_clip: imageio is not installed; wrote PNG frames to {folder}/ instead of {out}")
         return _write_pngs(images, folder, "frame")
-    with replaced_on_success(out) as tmp:  # same suffix: imageio picks the format by it
+    with atomic_path(out) as tmp:  # same suffix: imageio picks the format by it
         imageio.mimsave(tmp, images, fps=fps)
     return out

@@ -83,7 +83,7 @@ def test_eval_and_export_check_their_output_before_the_work(run, tmp_path, monke
         assert capsys.readouterr().err == (f"locomimic-{prog}: error: output='{a_file}/out.json': "
                                            f"'{a_file}' is a file, expected a folder\n")
         assert run_command(module, [f"run_dir={run}", f"output={tmp_path}", "device=cpu"], monkeypatch) == 2
-        assert "is a folder, expected a file path" in capsys.readouterr().err
+        assert "is a folder, expected a file" in capsys.readouterr().err
     assert a_file.read_text() == ""
 
 

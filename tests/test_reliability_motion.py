@@ -18,6 +18,7 @@ from locomimic.cli.motion import main as motion_cli
 from locomimic.motions import MotionFormatError, load_npz
 from locomimic.motions.formats import ARRAY_FIELDS
 from locomimic.motions.synth import default_walk_clip_path
+from locomimic.utils.config import ConfigError
 from locomimic.robots.unitree_g1 import JOINT_NAMES
 
 STAND = "0,0,0.79,0,0,0,1," + ",".join(["0"] * 29)
@@ -205,6 +206,6 @@ def test_a_video_that_fails_half_way_leaves_nothing(tmp_path, monkeypatch):
 
     monkeypatch.setattr("imageio.v2.mimsave", half_written)
     out = tmp_path / "walk.mp4"
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(ConfigError, match=r"cannot write .*walk\.mp4: disk full"):  # one line, nothing left
         render.render_clip(default_walk_clip_path(), out, width=64, height=48, frames=[0, 1])
     assert list(tmp_path.iterdir()) == []

@@ -243,11 +243,12 @@ def main(argv: list[str] | None = None) -> None:
     from locomimic.cli.settings import resolve_device
     from locomimic.utils.config import ConfigError, report_error
 
-    from locomimic.utils.files import output_file, write_text_atomic
+    from locomimic.utils.config import writable_file
+    from locomimic.utils.files import write_text_atomic
 
     try:
         if args.json:
-            args.json = output_file(args.json, "--json")  # before the bench: an unwritable path costs no run
+            args.json = writable_file(args.json, "--json")  # before the bench: an unwritable path costs no run
         from locomimic.utils.threads import set_torch_threads
 
         args.torch_threads = set_torch_threads(args.torch_threads, "--torch-threads")

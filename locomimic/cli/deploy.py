@@ -16,7 +16,8 @@ import math
 import sys
 from pathlib import Path
 
-from locomimic.utils.config import ConfigError, replaced_on_success, report_error, writable_file
+from locomimic.utils.config import ConfigError, report_error, writable_file
+from locomimic.utils.files import atomic_path
 
 PROG = "locomimic-deploy"
 
@@ -46,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
         return report_error(PROG, e)
     print(format_report(report))
     if args.output is not None:
-        with replaced_on_success(args.output) as tmp:
+        with atomic_path(args.output) as tmp:
             tmp.write_text(json.dumps(report, indent=2))
         print(f"wrote {args.output}")
     return 0

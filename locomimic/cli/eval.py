@@ -165,8 +165,7 @@ def _main(cfg: DictConfig) -> None:
     from locomimic.cli.run_folders import read_run_config, run_dir_arg
     from locomimic.cli.runners import load_run
     from locomimic.cli.settings import int_setting
-    from locomimic.utils.config import ConfigError, report_error
-    from locomimic.utils.files import output_file
+    from locomimic.utils.config import ConfigError, report_error, writable_file
     from locomimic.utils.threads import set_torch_threads
     from locomimic.registry import get_task
 
@@ -177,7 +176,7 @@ def _main(cfg: DictConfig) -> None:
         if cfg.episodes is not None:
             int_setting("episodes", cfg.episodes, 1)
         task = read_run_config(run_dir)["task"]
-        out = output_file(cfg.output, "output") if cfg.output else output_file(run_dir / "eval.json", "run_dir")
+        out = writable_file(cfg.output, "output") if cfg.output else writable_file(run_dir / "eval.json", "run_dir")
         over = eval_env_overrides(get_task(task).env_cfg(), bool(cfg.pushes), cfg.sampling)
         env, runner, resolved = load_run(run_dir, device=cfg.device, num_envs=cfg.num_envs,
                                          checkpoint=cfg.checkpoint, env_overrides=over, plan=cfg.plan)

@@ -14,15 +14,14 @@ from locomimic.conf import CONF_DIR
 @hydra.main(config_path=str(CONF_DIR), config_name="export", version_base=None)
 def _main(cfg: DictConfig) -> None:
     from locomimic.cli.run_folders import read_run_config, run_dir_arg
-    from locomimic.utils.config import ConfigError, report_error
-    from locomimic.utils.files import output_file
+    from locomimic.utils.config import ConfigError, report_error, writable_file
     from locomimic.utils.threads import set_torch_threads
 
     try:
         run_dir = run_dir_arg(cfg)
         set_torch_threads(cfg.torch_threads)
         read_run_config(run_dir)  # a wrong folder fails before the env is built
-        out = output_file(cfg.output, "output") if cfg.output else output_file(run_dir / "policy.onnx", "run_dir")
+        out = writable_file(cfg.output, "output") if cfg.output else writable_file(run_dir / "policy.onnx", "run_dir")
         from locomimic.cli.runners import load_run
 
         env, runner, _ = load_run(run_dir, device=cfg.device, num_envs=64, checkpoint=cfg.checkpoint)

@@ -27,7 +27,8 @@ from locomimic.deploy.metrics import ERROR_UNITS, FallDetector, TrackingErrors
 from locomimic.deploy.motion import BakedReference, ClipReference, MotionReference
 from locomimic.deploy.observations import DeployState, ObservationBuilder
 from locomimic.deploy.robot import DeployRobot
-from locomimic.utils.config import ConfigError, replaced_on_success
+from locomimic.utils.config import ConfigError
+from locomimic.utils.files import atomic_path
 
 
 class Sim2Sim:
@@ -117,7 +118,7 @@ class Sim2Sim:
         with contextlib.ExitStack() as outputs:
             recorder = None
             if video is not None:
-                recorder = outputs.enter_context(_Recorder(robot, outputs.enter_context(replaced_on_success(video))))
+                recorder = outputs.enter_context(_Recorder(robot, outputs.enter_context(atomic_path(video))))
             for k in range(steps):
                 action = self.act(state, k)
                 robot.step(action)

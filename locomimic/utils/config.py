@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import os
 import re
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Callable
 
 
 class ConfigError(ValueError):
@@ -111,20 +109,3 @@ def writable_file(path: str | Path, field: str, shown: str | Path | None = None)
         raise ConfigError(f"{field}={str(path if shown is None else shown)!r}: {str(p)!r} is a folder, expected a file")
     writable_folder(p.parent, field, path if shown is None else shown)
     return p
-
-
-@contextlib.contextmanager
-def replaced_on_success(path: str | Path) -> Iterator[Path]:
-    """A temporary file beside ``path`` (same suffix, for writers that read it) to write in the block; renamed
-    over ``path`` when the block ends, deleted when it raises, so no half-written ``path`` is ever left."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.chmod(tmp, 0o644)  # mkstemp makes it private; an output is for sharing
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
