@@ -1,25 +1,31 @@
-"""Motion data: the clip format, CSV conversion, LAFAN1 download and the on-device motion library."""
+"""Motion data: the clip format, CSV conversion, LAFAN1 download and the on-device motion library.
 
-from locomimic.motions.convert import angular_velocity, clip_from_qpos, convert_csv, finite_difference, resample
-from locomimic.motions.fetch import DEFAULT_URL, MotionFetchError, default_cache_dir, fetch_lafan1
-from locomimic.motions.formats import MotionClip, MotionFormatError, load_csv, load_npz, save_npz
-from locomimic.motions.library import MotionLibrary, MotionState
+Names are imported from their modules at first use (:mod:`locomimic.utils.lazy`): ``locomimic-motion``
+answers a bad argument before torch and the simulator are imported.
+"""
 
-__all__ = [
-    "DEFAULT_URL",
-    "MotionClip",
-    "MotionFetchError",
-    "MotionFormatError",
-    "MotionLibrary",
-    "MotionState",
-    "angular_velocity",
-    "clip_from_qpos",
-    "convert_csv",
-    "default_cache_dir",
-    "fetch_lafan1",
-    "finite_difference",
-    "load_csv",
-    "load_npz",
-    "resample",
-    "save_npz",
-]
+from __future__ import annotations
+
+from locomimic.utils.lazy import lazy_attributes
+
+_HOMES = {
+    "angular_velocity": "convert",
+    "clip_from_qpos": "convert",
+    "convert_csv": "convert",
+    "finite_difference": "convert",
+    "resample": "convert",
+    "DEFAULT_URL": "fetch",
+    "MotionFetchError": "fetch",
+    "default_cache_dir": "fetch",
+    "fetch_lafan1": "fetch",
+    "MotionClip": "formats",
+    "MotionFormatError": "formats",
+    "load_csv": "formats",
+    "load_npz": "formats",
+    "save_npz": "formats",
+    "MotionLibrary": "library",
+    "MotionState": "library",
+}
+
+__all__ = sorted(_HOMES)
+__getattr__, __dir__ = lazy_attributes(__name__, _HOMES)

@@ -13,7 +13,6 @@ import urllib.error
 import urllib.request
 from pathlib import Path
 
-from locomimic.motions.convert import convert_csv
 from locomimic.motions.formats import MotionFormatError, load_csv
 
 DEFAULT_URL = "https://huggingface.co/datasets/lvhaidong/LAFAN1_Retargeting_Dataset/resolve/main"
@@ -53,6 +52,8 @@ def fetch_lafan1(name: str, cache_dir: str | Path | None = None, base_url: str |
     if not csv_path.is_file():
         url = f"{(base_url or os.environ.get(URL_ENV) or DEFAULT_URL).rstrip('/')}/g1/{name}.csv"
         _download_csv(url, csv_path, timeout_s)
+    from locomimic.motions.convert import convert_csv  # torch: only once a clip is there to convert
+
     convert_csv(csv_path, npz_path, input_fps=LAFAN1_FPS, output_fps=output_fps)
     return npz_path
 

@@ -33,9 +33,13 @@ def _positive(text: str) -> float:
 
 
 def _convert(args: argparse.Namespace) -> None:
+    from locomimic.motions.formats import MotionFormatError
+
+    if not Path(args.input).is_file():  # before the converter's imports (torch, the model)
+        raise MotionFormatError(f"{args.input}: motion file not found")
+    out = writable_file(args.output or Path(args.input).with_suffix(".npz"), "--output")
     from locomimic.motions.convert import convert_csv
 
-    out = writable_file(args.output or Path(args.input).with_suffix(".npz"), "--output")
     clip = convert_csv(args.input, out, input_fps=args.input_fps, output_fps=args.output_fps, progress=True)
     print(f"wrote {out}: {clip.num_frames} frames at {clip.fps:g} fps ({clip.duration:.2f} s)")
 

@@ -8,7 +8,7 @@ Names are imported from their modules at first use, so that finding a run's chec
 
 from __future__ import annotations
 
-import importlib
+from locomimic.utils.lazy import lazy_attributes
 
 _HOMES = {
     "latest_checkpoint": "checkpoint",
@@ -27,13 +27,4 @@ _HOMES = {
 }
 
 __all__ = sorted(_HOMES)
-
-
-def __getattr__(name: str):
-    if name in _HOMES:
-        return getattr(importlib.import_module(f"locomimic.rl.{_HOMES[name]}"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_HOMES))
+__getattr__, __dir__ = lazy_attributes(__name__, _HOMES)
