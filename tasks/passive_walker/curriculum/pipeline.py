@@ -29,6 +29,7 @@ from locomimic.tasks.passive_walker.curriculum.demos import collect
 from locomimic.tasks.passive_walker.curriculum.evaluation import evaluate, frozen_actor, markdown_table
 from locomimic.tasks.passive_walker.curriculum.finetune import PpoRun, PpoStageCfg, train_ppo
 from locomimic.tasks.passive_walker.curriculum.plots import plot_gait, plot_ppo_curves
+from locomimic.tasks.passive_walker.walker_env_cfg import PassiveWalkerEnvCfg
 
 PPO_COLUMNS = {
     "label": "Run", "seeds": "Seeds", "steps_to_stable": "Env steps to first stable gait",
@@ -172,15 +173,43 @@ def run_pipeline(cfg, out: Path, compare: bool) -> dict:
     walker = final[f"bc-seeded-seed{cfg.ppo.seeds[0]}"]
     sim2sim = stage_sim2sim(cfg, out, onnx_path, walker)
     lap("sim2sim")
+    check = final_check(walker, checked_s=float(cfg.episode_length_s))
     summary = {
         "run_dir": str(out), "demo_pairs": demos["pairs"], "demo_collect_s": demos["collect_s"],
         "bc": bc["rows"], "bc_seed": bc["best"], "ppo": rows, "final": final, "timing_s": timing,
         "total_s": round(time.perf_counter() - t0, 1), "onnx": str(onnx_path),
-        "episode_s": float(cfg.episode_length_s),
-        "final_policy_walks": walker["falls"] == 0 and walker["distance_m"] > 0.0, "sim2sim": sim2sim,
+        "episode_s": float(cfg.episode_length_s), "final_check": check,
+        "final_policy_walks": walks(check), "sim2sim": sim2sim,
     }  # fmt: skip
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     return summary
+
+
+def final_check(walker: dict, checked_s: float, task_episode_s: float = PassiveWalkerEnvCfg.episode_length_s) -> dict:
+    """What the final evaluation checked: the episode it ran (``checked_s``) against the task's own
+    (``task_episode_s``, 10 s), and what the final policy did in it (``walker``: a ``WalkerEpisodes`` summary)."""
+    return {"checked_s": checked_s, "task_episode_s": float(task_episode_s), "worlds": walker["worlds"],
+            "falls": walker["falls"], "distance_m": walker["distance_m"]}  # fmt: skip
+
+
+def walks(check: dict) -> bool:
+    """The policy walks: no fall and forward progress over the task's whole episode, not a shorter one
+    (a policy that stands 0.5 s may fall at 0.6 s)."""
+    return check["checked_s"] >= check["task_episode_s"] and check["falls"] == 0 and check["distance_m"] > 0.0
+
+
+def verdict(check: dict) -> str:
+    """The summary's line on the final policy: what was checked, and "walks" only for the task's full episode."""
+    c = check
+    if walks(c):
+        return (f"walks the task's full {c['task_episode_s']:g} s episode: no fall in {c['worlds']} of {c['worlds']} "
+                f"worlds, {c['distance_m']:.2f} m")  # fmt: skip
+    if c["falls"] or c["distance_m"] <= 0.0:
+        return (f"does NOT walk: {c['falls']}/{c['worlds']} worlds fell within the {c['checked_s']:g} s checked, "
+                f"{c['distance_m']:.2f} m")  # fmt: skip
+    return (f"did not fall in {c['worlds']} worlds over the {c['checked_s']:g} s checked ({c['distance_m']:.2f} m), "
+            f"shorter than the task's {c['task_episode_s']:g} s episode: walking was not checked "
+            f"(episode_length_s={c['task_episode_s']:g}, the default without --quick, checks it)")  # fmt: skip
 
 
 def format_summary(s: dict) -> str:
@@ -191,9 +220,9 @@ def format_summary(s: dict) -> str:
                      f"{r['progress_per_step']:.4f} m/step")  # fmt: skip
     for r in s["ppo"]:
         lines.append(f"  PPO {r['label']}: final {r['progress_per_step']:.4f} ± {r['progress_std']:.4f} m/step, "
-                     f"{r['falls']} falls, first stable gait at {r['steps_to_stable']} env steps, {r['wall_s']:.0f} s")  # fmt: skip
-    verdict = f"walks ({s['episode_s']:g} s, no fall)" if s["final_policy_walks"] else "does NOT walk"
-    lines.append(f"  final policy {verdict}; artefacts in {s['run_dir']}")
+                     f"{r['falls']} falls, first stable gait ({s['episode_s']:g} s without a fall) at "
+                     f"{r['steps_to_stable']} env steps, {r['wall_s']:.0f} s")  # fmt: skip
+    lines.append(f"  final policy {verdict(s['final_check'])}; artefacts in {s['run_dir']}")
     m, t = s["sim2sim"], s["sim2sim"]["training_env"]
     lines.append(f"  sim2sim (plain MuJoCo, policy.onnx alone): {m['episode_s']:.2f} s, {m['falls']} fall(s), "
                  f"{m['distance_m']:.2f} m; training env: {t['episode_s']:.2f} s, {t['falls']}/{t['worlds']} falls, "

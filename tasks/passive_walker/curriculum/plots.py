@@ -85,8 +85,8 @@ def plot_bc_curves(curves: dict[str, dict[str, list[float]]], out_png: str | Pat
     for name, c in curves.items():
         ax[0].plot(np.arange(1, len(c["train_loss"]) + 1), c["train_loss"], label=name)
         ax[1].plot(np.arange(len(c["heldout_mse"])), c["heldout_mse"], label=name)
-    ax[0].set(title="Training loss (own loss)", xlabel="epoch", yscale="log")
-    ax[1].set(title="Held-out MSE", xlabel="epoch", yscale="log")
+    ax[0].set(title="Training loss (own loss)", xlabel="epoch", ylabel="training loss (the variant's own)", yscale="log")
+    ax[1].set(title="Held-out MSE", xlabel="epoch", ylabel="held-out MSE (mean of hip rad², knee m²)", yscale="log")
     for a in ax:
         a.legend(fontsize=8)
         a.grid(alpha=0.3)
