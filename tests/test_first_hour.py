@@ -3,7 +3,11 @@ PPO keeps its hands off the user's git state unless asked, figures carry their l
 
 from __future__ import annotations
 
+import json
+import re
+
 import pytest
+from toy_envs import PointMassEnv
 
 from locomimic.tasks.passive_walker.curriculum import plots, summarize
 from locomimic.tasks.passive_walker.curriculum.pipeline import final_check, verdict, walks
@@ -51,3 +55,54 @@ def test_the_bc_curves_label_both_axes(tmp_path, monkeypatch):
     (fig,) = figures
     assert all(ax.get_ylabel() and ax.get_xlabel() == "epoch" for ax in fig.axes)
     plots.plt.close(fig)
+
+
+# ---------------------------------------------------------------------- the off-policy runners' console
+def _sac(tmp_path, **overrides):
+    from test_sac import SMALL
+
+    from locomimic.agents.sac import make_runner
+
+    env = PointMassEnv(4, seed=0, max_episode_length=20)
+    return make_runner(env, {**SMALL, "log_interval": 10, **overrides}, tmp_path, "cpu", logger_backend="none")
+
+
+def test_a_sac_run_that_ends_before_learning_starts_says_it_trained_nothing(tmp_path, capsys, single_thread):
+    _sac(tmp_path, learning_starts=20).learn(5)
+    out = capsys.readouterr().out
+    (line,) = [x for x in out.splitlines() if x.startswith("it ")]  # the last iteration's, of 5 < log_interval
+    assert line.startswith("it     5/5") and "no update yet (learning_starts=20): the first at it 20" in line
+    assert "loss" not in line
+    assert "[SacRunner] ended at iteration 5 before its first update: these 5 iterations trained nothing" in out
+    assert "at iteration 20: run more iterations or lower agent.learning_starts" in out
+    rows = [json.loads(x) for x in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    assert not any(key.startswith("loss/") for row in rows for key in row)  # indeed nothing trained
+
+
+def test_a_sac_run_that_updates_prints_its_losses_alpha_and_q(tmp_path, capsys, single_thread):
+    _sac(tmp_path, learning_starts=2).learn(10)
+    out = capsys.readouterr().out
+    (line,) = [x for x in out.splitlines() if x.startswith("it ")]
+    assert re.search(r"\| loss critic \S+ actor \S+ alpha \S+ \| Q \S+ \| alpha \S+ \|", line), line
+    assert "no update" not in line and "trained nothing" not in out
+
+
+def test_a_tdmpc2_run_says_when_it_trained_nothing_and_prints_losses_when_it_did(capsys, single_thread):
+    from test_tdmpc2 import small_cfg
+
+    from locomimic.agents.tdmpc2 import TdMpc2Runner
+
+    runner = TdMpc2Runner(PointMassEnv(4, seed=0, max_episode_length=20), small_cfg(seed_iterations=8, log_interval=10),
+                          logger_backend="none")  # fmt: skip
+    runner.learn(3)
+    out = capsys.readouterr().out
+    (line,) = [x for x in out.splitlines() if x.startswith("it ")]
+    assert "no update yet (seed_iterations=8): the first at it 8" in line and "loss" not in line
+    assert "[TdMpc2Runner] ended at iteration 3 before its first update: these 3 iterations trained nothing" in out
+    assert "8 steps per env (it holds 3), at iteration 8" in out
+
+    runner.learn(7)  # iterations 4 to 10: updates from 8 on
+    out = capsys.readouterr().out
+    (line,) = [x for x in out.splitlines() if x.startswith("it ")]
+    assert line.startswith("it    10/10") and "| loss consistency " in line and " pi " in line and "| TD target " in line
+    assert "no update" not in line and "trained nothing" not in out

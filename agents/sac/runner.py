@@ -10,6 +10,7 @@ networks stay identical. Only rank 0 prints, logs and checkpoints.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -117,15 +118,32 @@ class SacRunner:
                 per_key[key].append(value)
         return {key: torch.stack(values).mean() for key, values in per_key.items()}
 
+    def first_update_iteration(self, done: int) -> int | None:
+        """The iteration (counted from 1, as the console does) of the first update, after ``done``
+        iterations without one: the buffer holds ``learning_starts`` iterations of data then.
+        ``None`` when updates are switched off (``num_updates_per_iteration=0``)."""
+        if self.cfg.num_updates_per_iteration == 0:
+            return None
+        missing = self._warmup_steps - self.buffer.steps_per_env
+        return done + max(1, math.ceil(missing / self.cfg.num_steps_per_iteration))
+
+    def _no_update_note(self, done: int) -> str:
+        first = self.first_update_iteration(done)
+        if first is None:
+            return "no update: num_updates_per_iteration=0"
+        return f"no update yet (learning_starts={self.cfg.learning_starts}): the first at it {first}"
+
     def learn(self, num_iterations: int, deadline: float | None = None) -> None:
         cfg = self.cfg
         env_steps = self.env.num_envs * cfg.num_steps_per_iteration
         window = _EpisodeWindow()
         distributed.broadcast_module(self.alg)
+        ran, updated = 0, False
         for step in training_iterations(self, num_iterations, deadline, cfg.log_interval, cfg.save_interval):
             start = time.perf_counter()
             self.collect()
             metrics = self.update()
+            ran, updated = ran + 1, updated or bool(metrics)
             num_updates = cfg.num_updates_per_iteration if metrics else 0
             env_log = {f"env/{k}": v for k, v in self.collector.extras.get("log", {}).items()}
             values = _to_floats(metrics | env_log, self.device)  # the one device sync of the iteration
@@ -137,7 +155,20 @@ class SacRunner:
             self.logger.log(values, step.index + 1)
             window.add(values)
             if step.log_due and distributed.is_main_process():
-                self.logger.progress(step.index, step.end, values | window.pop())
+                note = None if metrics else self._no_update_note(step.index + 1)
+                self.logger.progress(step.index, step.end, values | window.pop(), note=note)
+        if ran and not updated and distributed.is_main_process():
+            print(self._untrained_message(ran), flush=True)
+
+    def _untrained_message(self, ran: int) -> str:
+        """What a ``learn`` call of ``ran`` iterations without a single gradient step says at its end."""
+        done, first = self.current_iteration, self.first_update_iteration(self.current_iteration)
+        head = f"[SacRunner] ended at iteration {done} before its first update: these {ran} iterations trained nothing"
+        if first is None:
+            return f"{head} (agent.num_updates_per_iteration=0)."
+        return (f"{head}. Updates start once the replay buffer holds learning_starts={self.cfg.learning_starts} "
+                f"iterations of data ({self._warmup_steps} steps per env; it holds {self.buffer.steps_per_env}), "
+                f"at iteration {first}: run more iterations or lower agent.learning_starts.")
 
     # --- checkpoints ---
     @property

@@ -162,6 +162,35 @@ class TdMpc2Runner:
             self._buffer_ready = enough and self.buffer.num_windows() > 0
         return self._buffer_ready and self.cfg.updates_per_collect > 0
 
+    def first_update_iteration(self, done: int) -> int | None:
+        """The earliest iteration (counted from 1, as the console does) that can update, after ``done``
+        iterations without an update: as far as the buffer's length decides it (one step per env each
+        iteration; updates also need a ``horizon``-step window within one episode). ``None`` when
+        ``updates_per_collect=0``."""
+        if self.cfg.updates_per_collect == 0:
+            return None
+        need = max(self.cfg.seed_iterations, self.cfg.horizon)
+        return done + max(1, need - self.buffer.steps_per_env)
+
+    def _no_update_note(self, done: int) -> str:
+        first = self.first_update_iteration(done)
+        if first is None:
+            return "no update: updates_per_collect=0"
+        return f"no update yet (seed_iterations={self.cfg.seed_iterations}): the first at it {first}"
+
+    def _untrained_message(self, ran: int) -> str:
+        """What a ``learn`` call of ``ran`` iterations without a single gradient step says at its end."""
+        cfg, done = self.cfg, self.current_iteration
+        first = self.first_update_iteration(done)
+        head = (f"[TdMpc2Runner] ended at iteration {done} before its first update: these {ran} iterations "
+                f"trained nothing")
+        if first is None:
+            return f"{head} (agent.updates_per_collect=0)."
+        need = max(cfg.seed_iterations, cfg.horizon)
+        return (f"{head}. Updates start once the replay buffer holds max(seed_iterations={cfg.seed_iterations}, "
+                f"horizon={cfg.horizon}) = {need} steps per env (it holds {self.buffer.steps_per_env}), at iteration "
+                f"{first}: run more iterations or lower agent.seed_iterations.")
+
     def collect(self) -> None:
         """One iteration's experience: plan (or act at random during ``seed_iterations``) in every env,
         step them once and store the transitions."""
@@ -201,6 +230,7 @@ class TdMpc2Runner:
         distributed.broadcast_module(self.agent.q_scale)
         sums: dict[str, torch.Tensor] = {}
         updated_iters, window_iters, window_start = 0, 0, time.perf_counter()
+        ran, updated = 0, False
         for step in training_iterations(self, num_iterations, deadline, cfg.log_interval, cfg.save_interval):
             timed = step.log_due
             t0 = self._clock(timed)
@@ -212,6 +242,7 @@ class TdMpc2Runner:
                 sums[k] = sums[k] + v if k in sums else v
             updated_iters += bool(step_metrics)
             window_iters += 1
+            ran, updated = ran + 1, updated or bool(step_metrics)
             if not timed:
                 continue
             means = torch.stack(list(sums.values())).div(updated_iters).tolist() if sums else []  # one host sync
@@ -226,8 +257,11 @@ class TdMpc2Runner:
             metrics["buffer/steps_per_env"] = float(self.buffer.steps_per_env)
             self._logger.log(metrics, step.index + 1)
             if distributed.is_main_process():
-                self._logger.progress(step.index, step.end, metrics)
+                note = None if updated_iters else self._no_update_note(step.index + 1)
+                self._logger.progress(step.index, step.end, metrics, note=note)
             sums, updated_iters, window_iters, window_start = {}, 0, 0, time.perf_counter()
+        if ran and not updated and distributed.is_main_process():
+            print(self._untrained_message(ran), flush=True)
 
     def _elapsed_s(self) -> float:
         """Training time of the run so far (earlier processes included)."""

@@ -81,8 +81,13 @@ class MetricLogger:
         if self._wandb is not None:
             self._wandb.log(metrics, step=step)
 
-    def progress(self, it: int, total: int, metrics: dict[str, float]) -> str:
-        """A readable one-line summary; printed and returned."""
+    def progress(self, it: int, total: int, metrics: dict[str, float], note: str | None = None) -> str:
+        """A readable one-line summary; printed and returned.
+
+        Besides speed, return and episode length it shows every ``loss/*`` metric (``loss critic 0.12``),
+        the mean Q value (``q/mean``, or TD-MPC2's ``model/td_target``) and SAC's temperature
+        (``policy/alpha``) when ``metrics`` has them; ``note`` (e.g. why there are no losses yet) ends the line.
+        """
         parts = [f"it {it + 1:>5}/{total}"]
         for key, fmt in (
             ("perf/steps_per_s", "{:,.0f} steps/s"),
@@ -91,8 +96,20 @@ class MetricLogger:
         ):
             if key in metrics:
                 parts.append(fmt.format(metrics[key]))
+        losses = [f"{key[len('loss/'):]} {value:.3g}" for key, value in metrics.items() if key.startswith("loss/")]
+        if losses:
+            parts.append("loss " + " ".join(losses))
+        for key, fmt in (
+            ("q/mean", "Q {:.3g}"),
+            ("model/td_target", "TD target {:.3g}"),
+            ("policy/alpha", "alpha {:.3g}"),
+        ):
+            if key in metrics:
+                parts.append(fmt.format(metrics[key]))
         if metrics.get("sim/nan_resets"):  # worlds reset for a NaN state since the last line
             parts.append(f"nan resets {metrics['sim/nan_resets']:.0f}")
+        if note:
+            parts.append(note)
         parts.append(f"{self.elapsed_s:6.0f}s")
         line = " | ".join(parts)
         print(line, flush=True)
