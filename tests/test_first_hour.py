@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import re
+from pathlib import Path
 
 import pytest
 from toy_envs import PointMassEnv
@@ -106,3 +107,38 @@ def test_a_tdmpc2_run_says_when_it_trained_nothing_and_prints_losses_when_it_did
     (line,) = [x for x in out.splitlines() if x.startswith("it ")]
     assert line.startswith("it    10/10") and "| loss consistency " in line and " pi " in line and "| TD target " in line
     assert "no update" not in line and "trained nothing" not in out
+
+
+# ---------------------------------------------------------------------- PPO's code-state logging
+def _ppo(log_dir, **overrides):
+    import locomimic
+    from locomimic.agents.ppo import PpoRunner, ppo_config
+
+    cfg = {**ppo_config(), "num_steps_per_env": 4, "obs_groups": {"actor": ["policy"], "critic": ["policy"]}, **overrides}
+    cfg["actor"]["hidden_dims"] = cfg["critic"]["hidden_dims"] = [8]
+    return PpoRunner(locomimic.make("Cartpole", num_envs=2), cfg, log_dir=log_dir, logger_backend="tensorboard")
+
+
+def test_ppo_writes_no_git_diff_into_the_run_folder_by_default(tmp_path, capsys, single_thread):
+    from locomimic.agents.ppo import ppo_config
+
+    assert ppo_config()["store_code_state"] is False
+    runner = _ppo(tmp_path)
+    runner.learn(1)
+    assert (tmp_path / "model_1.pt").is_file() and list(tmp_path.glob("events.out.tfevents.*"))
+    assert not (tmp_path / "git").exists() and "Storing git diff" not in capsys.readouterr().out
+
+
+def test_ppo_stores_the_checkout_s_git_diff_when_asked(tmp_path, capsys, single_thread):
+    import git
+
+    import locomimic
+
+    try:
+        checkout = Path(git.Repo(locomimic.__file__, search_parent_directories=True).working_dir)
+    except git.InvalidGitRepositoryError:
+        pytest.skip("locomimic is not installed from a git checkout here")
+    _ppo(tmp_path, store_code_state=True).learn(1)  # rsl-rl's writer (and the diff) open at the first learn
+    diff = tmp_path / "git" / f"{checkout.name}.diff"
+    assert diff.is_file() and diff.read_text().startswith("--- git commit ---\n")
+    assert f"Storing git diff for '{checkout.name}'" in capsys.readouterr().out

@@ -1,10 +1,13 @@
 # PPO's defaults (agent=ppo): rsl-rl OnPolicyRunner configuration (rsl-rl-lib 5.5), plus save_interval,
-# log_interval and clip_actions of locomimic's PpoRunner. Tasks register overrides of these values;
+# log_interval, clip_actions and store_code_state of locomimic's PpoRunner. Tasks register overrides of these values;
 # command-line overrides (agent.algorithm.learning_rate=3e-4) win over both.
 num_steps_per_env: 24
 save_interval: 50
 log_interval: 1
 clip_actions: null
+# true: rsl-rl's code-state logging, git/<repo>.diff (commit, status, uncommitted diff) of the locomimic checkout
+# into the run folder (uploaded with logger=wandb). Off by default: see docs/agents.md.
+store_code_state: false
 check_for_nan: true
 obs_groups:
   actor: [policy]

@@ -12,6 +12,7 @@ import torch
 from rsl_rl.runners import OnPolicyRunner
 from tensordict import TensorDict
 
+import locomimic
 from locomimic.envs import ManagerBasedRlEnv, RslRlVecEnv
 from locomimic.export import export_policy
 from locomimic.rl import EpisodeStats, Iteration, MetricLogger, distributed, load_checkpoint, save_checkpoint
@@ -27,6 +28,10 @@ def _writer_cfg(backend: str, project: str) -> str | dict:
 
 class PpoRunner(OnPolicyRunner):
     """``OnPolicyRunner`` over a :class:`ManagerBasedRlEnv`, satisfying :class:`locomimic.rl.Runner`.
+
+    ``store_code_state`` (config key, default false) has rsl-rl write ``git/<repo>.diff`` (commit, status and
+    uncommitted diff) of the locomimic checkout and of the repository holding rsl_rl into the run folder,
+    and upload it with ``logger=wandb``; see docs/agents.md for why it is off by default.
 
     Under ``torchrun`` rsl-rl's PPO averages the gradients, the adaptive learning rate and the observation
     normalisers over the ranks; :meth:`learn` starts from rank 0's parameters. Ranks other than 0 keep
@@ -46,6 +51,7 @@ class PpoRunner(OnPolicyRunner):
         cfg["logger"] = _writer_cfg(logger_backend, project)
         self.lm_env = env
         self.log_every = int(cfg.pop("log_interval", 1))
+        store_code_state = bool(cfg.pop("store_code_state", False))
         rank_device = distributed.init(device)  # join torchrun's process group before rsl-rl reads it
         if rank_device != str(device):
             raise ValueError(f"PpoRunner: device {str(device)!r} under torchrun; expected {rank_device!r}")
@@ -58,6 +64,10 @@ class PpoRunner(OnPolicyRunner):
             super().__init__(RslRlVecEnv(env, cfg.pop("clip_actions", None)), cfg, writer_dir, device)
         self.logger.writer = None  # made by the first learn(): a run that fails to load its checkpoint stays as it was
         self._resumed_at: int | None = None
+        if store_code_state:  # git/<repo>.diff of the checkout that ran, beside rsl-rl's own (the repo holding rsl_rl)
+            self.add_git_repo_to_log(locomimic.__file__)
+        else:  # rsl-rl (5.5) writes git/ and prints "Storing git diff ..." in this hook of init_logging_writer
+            self.logger._store_code_state = lambda: []
         self.stats = EpisodeStats(env.num_envs, env.device, env.nan_resets)
         self.log_dir = Path(log_dir) if log_dir else None
         # metrics.jsonl as every locomimic runner writes it (rsl-rl's TensorBoard means run over 100 episodes)
