@@ -6,9 +6,11 @@
 ``RUN_DIR`` is a run folder of ``locomimic-train``: its ``metrics.jsonl`` (one row per logged
 iteration: the mean return and length of the episodes that ended in it, seconds since the start of
 training), ``config.yaml`` (env steps per iteration: PPO's ``num_steps_per_env``, SAC's
-``num_steps_per_iteration``, one for TD-MPC2) and ``env_config.yaml``. The table printed (and
-written with ``--json``) gives, per run, the last return and episode length and the first env step
-and second at which the mean episode length reached 95 % of the episode limit. ``--smooth N``
+``num_steps_per_iteration``, one for TD-MPC2; the task's name) and ``env_config.yaml`` (the run's own
+episode limit, drawn on the length panel and labelled: one line when the runs share it, one per run in
+its colour when not). Without ``--title`` the figure is titled with the runs' tasks. The table printed
+(and written with ``--json``) gives, per run, the last return and episode length and the first env step
+and second at which the mean episode length reached 95 % of that run's episode limit. ``--smooth N``
 averages each point with the ``N - 1`` before it, weighted by the episodes each one ended (few end
 in one iteration at a handful of envs); the table reads the smoothed curves.
 """
@@ -33,7 +35,8 @@ def _read_yaml(path: Path) -> dict:
 
 
 def load_run(run_dir: Path) -> dict:
-    """``{"env_steps", "return", "length", "wall_s", "max_length"}`` of one run (lists, same length)."""
+    """``{"env_steps", "return", "length", "episodes", "wall_s"}`` of one run (lists, same length), its
+    ``"max_length"`` (episode limit in env steps, from its ``env_config.yaml``) and ``"task"`` (or None)."""
     cfg = _read_yaml(run_dir / "config.yaml")
     env = _read_yaml(run_dir / "env_config.yaml")
     num_envs = int(env["scene"]["num_envs"])
@@ -54,6 +57,7 @@ def load_run(run_dir: Path) -> dict:
         "episodes": [r.get("episode/count", 1.0) for r in rows],
         "wall_s": [r["time_s"] for r in rows] if all("time_s" in r for r in rows) else None,
         "max_length": max_length,
+        "task": cfg.get("task"),
     }
 
 
@@ -83,11 +87,47 @@ def summarize(run: dict) -> dict:
     }
 
 
+def plot(runs: dict[str, dict], title: str = ""):
+    """The figure: return and episode length against env steps, one line per run, each run's episode
+    limit on the length panel; titled ``title``, or with the runs' tasks when it is empty."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import EngFormatter
+
+    fig, (ax_ret, ax_len) = plt.subplots(1, 2, figsize=(11, 4))
+    colours = {}
+    for label, run in runs.items():
+        ax_ret.plot(run["env_steps"], run["return"], label=label)
+        (line,) = ax_len.plot(run["env_steps"], run["length"], label=label)
+        colours[label] = line.get_color()
+    for ax, name in ((ax_ret, "mean episode return"), (ax_len, "mean episode length [steps]")):
+        ax.set_xlabel("env steps")
+        ax.xaxis.set_major_formatter(EngFormatter(sep=""))  # 200k, 1.5M
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+    limits = {run["max_length"] for run in runs.values()}
+    if len(limits) == 1:
+        (limit,) = limits
+        ax_len.axhline(limit, color="grey", ls=":", lw=1, label=f"episode limit ({limit} steps)")
+    else:  # runs of different tasks or episode lengths: each its own limit, in its colour
+        for label, run in runs.items():
+            ax_len.axhline(run["max_length"], color=colours[label], ls=":", lw=1,
+                           label=f"{label}: episode limit ({run['max_length']} steps)")
+    ax_ret.legend()
+    ax_len.legend(fontsize=8)
+    tasks = list(dict.fromkeys(run["task"] for run in runs.values() if run.get("task")))
+    fig.suptitle(title or f"{', '.join(tasks) or 'Training runs'}: mean episode return and length over training")
+    fig.tight_layout()
+    return fig
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("output", type=Path, help="PNG to write")
     parser.add_argument("runs", nargs="+", help="LABEL=RUN_DIR")
-    parser.add_argument("--title", default="")
+    parser.add_argument("--title", default="", help="figure title (default: the runs' tasks)")
     parser.add_argument("--smooth", type=int, default=1, metavar="N",
                         help="average each point with the N - 1 before it (default 1: as logged)")
     parser.add_argument("--json", type=Path, help="also write the summary table as JSON")
@@ -102,27 +142,12 @@ def main(argv: list[str] | None = None) -> None:
             raise SystemExit(f"{spec!r}: expected LABEL=RUN_DIR")
         runs[label] = smooth(load_run(Path(path)), args.smooth)
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.ticker import EngFormatter
-
-    fig, (ax_ret, ax_len) = plt.subplots(1, 2, figsize=(11, 4))
-    for label, run in runs.items():
-        ax_ret.plot(run["env_steps"], run["return"], label=label)
-        ax_len.plot(run["env_steps"], run["length"], label=label)
-    for ax, name in ((ax_ret, "mean episode return"), (ax_len, "mean episode length [steps]")):
-        ax.set_xlabel("env steps")
-        ax.xaxis.set_major_formatter(EngFormatter(sep=""))  # 200k, 1.5M
-        ax.set_ylabel(name)
-        ax.grid(alpha=0.3)
-    ax_len.axhline(next(iter(runs.values()))["max_length"], color="grey", ls=":", lw=1)
-    ax_ret.legend()
-    fig.suptitle(args.title)
-    fig.tight_layout()
+    fig = plot(runs, args.title)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.output, dpi=110)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
 
     table = {label: summarize(run) for label, run in runs.items()}
     columns = (  # key, title, width, format

@@ -77,3 +77,30 @@ def test_smoothing_weights_points_by_their_episodes():
     assert plot_curves.summarize(run)["full_length_env_steps"] == 3  # one short-weighted spike
     assert plot_curves.summarize(smoothed)["full_length_env_steps"] is None  # (120 + 30) / 3.5 < 47.5
     assert plot_curves.smooth(run, 1) is run
+
+
+def test_each_run_draws_its_own_labelled_episode_limit_and_the_figure_is_titled(tmp_path):
+    import matplotlib.pyplot as plt
+
+    rows = [{"iteration": 1, "episode/count": 1.0, "episode/return": 1.0, "episode/length": 20.0}]
+    runs = {}
+    for label, task, seconds in (("cartpole", "Cartpole", 1.0), ("walker", "PassiveWalker", 2.0)):  # 50, 100 steps
+        run = _run_dir(tmp_path, label, {"runner": "ppo"})
+        (run / "config.yaml").write_text(yaml.safe_dump({"task": task, "agent": {"runner": "ppo"}}))
+        (run / "env_config.yaml").write_text(yaml.safe_dump({**ENV, "episode_length_s": seconds}))
+        (run / "metrics.jsonl").write_text(json.dumps(rows[0]))
+        runs[label] = plot_curves.load_run(run)
+    assert [r["max_length"] for r in runs.values()] == [50, 100] and runs["walker"]["task"] == "PassiveWalker"
+
+    fig = plot_curves.plot(runs)
+    ax_len = fig.axes[1]
+    limits = {line.get_label(): line.get_ydata()[0] for line in ax_len.get_lines() if "episode limit" in line.get_label()}
+    assert limits == {"cartpole: episode limit (50 steps)": 50, "walker: episode limit (100 steps)": 100}
+    assert "episode limit" in "".join(t.get_text() for t in ax_len.get_legend().get_texts())
+    assert fig.get_suptitle().startswith("Cartpole, PassiveWalker: ")
+    plt.close(fig)
+
+    one = plot_curves.plot({"a": runs["walker"], "b": runs["walker"]}, title="Two seeds")
+    labels = [line.get_label() for line in one.axes[1].get_lines() if "episode limit" in line.get_label()]
+    assert labels == ["episode limit (100 steps)"] and one.get_suptitle() == "Two seeds"
+    plt.close(one)
