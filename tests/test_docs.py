@@ -51,7 +51,8 @@ def shell(command: str, cwd: Path, timeout: float = 900) -> subprocess.Completed
     """``command`` through bash in ``cwd``, with this test environment's commands first on PATH."""
     env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}", "PIP_NO_INDEX": "1",
            "PIP_DISABLE_PIP_VERSION_CHECK": "1", "WANDB_MODE": "offline"}
-    return subprocess.run(["bash", "-c", command], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(["bash", "-c", command], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout,
+                          stdin=subprocess.DEVNULL)  # as in a script or CI: a command that prompts fails
 
 
 def ok(result: subprocess.CompletedProcess) -> str:
@@ -84,6 +85,13 @@ def test_the_example_package_is_the_tutorial_s_code():
         assert name in files["pyproject.toml"]
 
 
+def test_the_tutorial_s_uninstall_asks_no_question():
+    """``pip uninstall`` without ``-y`` prompts "Proceed (Y/n)?" and fails with no terminal to answer it."""
+    (block,) = [b for lang, b in code_blocks(TUTORIAL, "5. Use it") if lang == "bash"]
+    (uninstall,) = [strip_comment(line) for line in block.splitlines() if line.startswith("pip uninstall")]
+    assert shlex.split(uninstall)[2:] in (["-y", "my-tasks"], ["my-tasks", "-y"], ["--yes", "my-tasks"])
+
+
 @pytest.mark.slow
 def test_tutorial_package_installs_lists_trains_and_uninstalls(tmp_path):
     """The tutorial's files and its "Use it" commands, as written (pip offline, ``iterations=3`` appended)."""
@@ -112,7 +120,7 @@ def test_tutorial_package_installs_lists_trains_and_uninstalls(tmp_path):
         assert [r["iteration"] for r in rows] == [1, 2, 3]
         env_cfg = yaml.safe_load((run / "env_config.yaml").read_text())
         assert env_cfg["episode_length_s"] == 4.0 and env_cfg["decimation"] == 2  # the tutorial's, not the defaults
-        ok(shell(f"{uninstall} -y", tmp_path))
+        ok(shell(uninstall, tmp_path))  # as written: it must not wait for an answer
         assert not installed()
     finally:
         if installed():
