@@ -1,11 +1,12 @@
 """``locomimic-motion``: convert, fetch, synthesize, render and inspect motion clips.
 
     locomimic-motion convert clip.csv -o clip.npz --input-fps 30 --output-fps 50
+    locomimic-motion convert gmr_clip.pkl -o clip.npz --output-fps 50   # GMR's pickle, read without running code
     locomimic-motion fetch lafan1 dance1_subject2 [--cache DIR] [--url URL]
     locomimic-motion synth walk -o walk.npz --duration 10
     locomimic-motion retarget walk.npz -o walk_myofullbody.npz     # G1 NPZ or CSV -> MyoFullBody
     locomimic-motion render clip.npz -o clip.mp4
-    locomimic-motion info clip.npz
+    locomimic-motion info clip.npz                                      # or a GMR .pkl
 
 A bad input (missing or malformed file, failed download) prints one line and exits with status 2; an
 output (``-o``, ``--cache``) that cannot be written is refused before the work, and outputs are written
@@ -23,6 +24,8 @@ from locomimic.motions.fetch import MotionFetchError
 from locomimic.utils.config import report_error, writable_file, writable_folder
 
 PROG = "locomimic-motion"
+CSV_FPS = 30.0
+"""The frame rate of a retargeted LAFAN1 CSV, which does not state it."""
 
 
 def _positive(text: str) -> float:
@@ -34,13 +37,24 @@ def _positive(text: str) -> float:
 
 def _convert(args: argparse.Namespace) -> None:
     from locomimic.motions.formats import MotionFormatError
+    from locomimic.motions.gmr import is_gmr_file
 
     if not Path(args.input).is_file():  # before the converter's imports (torch, the model)
         raise MotionFormatError(f"{args.input}: motion file not found")
     out = writable_file(args.output or Path(args.input).with_suffix(".npz"), "--output")
-    from locomimic.motions.convert import convert_csv
+    if is_gmr_file(args.input):
+        from locomimic.motions.gmr import convert_gmr
 
-    clip = convert_csv(args.input, out, input_fps=args.input_fps, output_fps=args.output_fps, progress=True)
+        clip = convert_gmr(args.input, out, output_fps=args.output_fps, input_fps=args.input_fps,
+                           quat_order=args.quat_order or "xyzw", check=not args.no_check, progress=True)
+    else:
+        if args.quat_order not in (None, "xyzw"):
+            raise MotionFormatError(f"{args.input}: --quat-order {args.quat_order}: a CSV's root quaternion is "
+                                    f"xyzw; the option is for GMR pickles")
+        from locomimic.motions.convert import convert_csv
+
+        clip = convert_csv(args.input, out, input_fps=args.input_fps or CSV_FPS, output_fps=args.output_fps,
+                           progress=True)
     print(f"wrote {out}: {clip.num_frames} frames at {clip.fps:g} fps ({clip.duration:.2f} s)")
 
 
@@ -81,7 +95,16 @@ def _render(args: argparse.Namespace) -> None:
 
 
 def _info(args: argparse.Namespace) -> None:
-    from locomimic.motions.formats import read_arrays
+    from locomimic.motions.formats import MotionFormatError, read_arrays
+    from locomimic.motions.gmr import describe_gmr, is_gmr_file
+
+    if is_gmr_file(args.clip):
+        lines, failure = describe_gmr(args.clip, "xyzw" if args.quat_order == "auto" else args.quat_order,
+                                      check=not args.no_check)
+        print("\n".join(lines), flush=True)
+        if failure:  # the one-line error and status 2, after the report
+            raise MotionFormatError(failure)
+        return
     from locomimic.motions.layout import enforce, read_layout
 
     arrays, layout = read_layout(read_arrays(args.clip), args.clip, args.quat_order, check=not args.no_check)
@@ -102,11 +125,17 @@ def build_parser() -> argparse.ArgumentParser:
                                      description="Convert, fetch, synthesize, render and inspect motion clips.")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("convert", help="retargeted G1 CSV -> motion NPZ")
-    p.add_argument("input", help="CSV: root xyz, root quat xyzw, 29 G1 joint angles per row")
+    p = sub.add_parser("convert", help="retargeted G1 CSV or GMR pickle -> motion NPZ")
+    p.add_argument("input", help="CSV (root xyz, root quat xyzw, 29 G1 joint angles per row) or GMR pickle "
+                                 "(.pkl: fps, root_pos, root_rot xyzw, dof_pos, local_body_pos, link_body_list)")
     p.add_argument("-o", "--output", type=Path, help="NPZ to write (default: the input with .npz)")
-    p.add_argument("--input-fps", type=_positive, default=30.0)
+    p.add_argument("--input-fps", type=_positive,
+                   help=f"a CSV's frame rate (default {CSV_FPS:g}); a GMR file states its own")
     p.add_argument("--output-fps", type=_positive, default=50.0)
+    p.add_argument("--quat-order", choices=["xyzw", "wxyz"],
+                   help="a GMR file's root_rot order (default xyzw, GMR's; wxyz for files of older GMR scripts)")
+    p.add_argument("--no-check", action="store_true",
+                   help="skip the check of a GMR file's local_body_pos against the G1's forward kinematics")
     p.set_defaults(run=_convert)
 
     p = sub.add_parser("fetch", help="download a public clip into the cache and convert it")
@@ -138,9 +167,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_render)
 
     p = sub.add_parser("info", help="print a clip's fps, length, names, layout and kinematic check")
-    p.add_argument("clip", help="motion NPZ")
+    p.add_argument("clip", help="motion NPZ or GMR pickle")
     p.add_argument("--quat-order", choices=["auto", "wxyz", "xyzw"], default="auto",
-                   help="how the file stores quaternions when it does not say (auto: found by the check)")
+                   help="how the file stores quaternions when it does not say (auto: found by the check; a GMR "
+                        "file's root_rot: xyzw)")
     p.add_argument("--no-check", action="store_true", help="skip the forward-kinematics check")
     p.set_defaults(run=_info)
     return parser
