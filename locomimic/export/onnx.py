@@ -3,7 +3,9 @@
 Metadata values are stored as strings in the model's ``metadata_props`` (lists comma-separated,
 numbers with full precision), the convention mjlab / BeyondMimic deployment stacks read; the term
 tables (``observation_terms``, ``termination_terms``) are JSON and ``robot_mjcf`` is MJCF text.
-``docs/deploy.md`` lists every key; ``locomimic.deploy`` runs a policy from them alone.
+``docs/deploy.md`` lists every key; ``locomimic.deploy`` runs a policy from them alone. Beside ours the
+metadata has every key of mjlab's export (``run_path`` and the per-term ``observation_terms_*`` lists of
+its ``get_base_metadata``), so a deploy stack written for mjlab's files reads ours unchanged.
 """
 
 from __future__ import annotations
@@ -124,18 +126,22 @@ def check_onnx_parity(module: nn.Module, path: str | Path, obs: torch.Tensor, at
     return err
 
 
-def env_metadata(env) -> dict[str, Any]:
+def env_metadata(env, run_path: str = "local") -> dict[str, Any]:
     """Deployment metadata of an env: joints, gains, effort limits, default pose, action scale and clip,
-    the observation and termination terms, the robot's MJCF, and the commands' and action terms' own
-    fields (their ``export_metadata()``)."""
+    the observation and termination terms (also as mjlab's per-term lists), the robot's MJCF, and the
+    commands' and action terms' own fields (their ``export_metadata()``).
+
+    ``run_path`` is mjlab's key for where the policy came from (mjlab writes a W&B run path).
+    """
     from locomimic.managers import JointPositionAction
 
-    meta: dict[str, Any] = {}
+    meta: dict[str, Any] = {"run_path": run_path}
     obs_mgr = env.observation_manager
     meta["observation_names"] = obs_mgr.term_names.get("policy", [])
     meta["observation_dims"] = [obs_mgr.term_dims["policy"][n] for n in meta["observation_names"]]
     if meta["observation_names"]:
         meta["observation_terms"] = json.dumps(_observation_terms(obs_mgr, "policy"))
+    meta.update(_mjlab_term_lists(obs_mgr, "policy"))
     keys = ("joint_names", "joint_stiffness", "joint_damping", "joint_effort_limit", "default_joint_pos",
             "action_scale", "action_clip_min", "action_clip_max")  # fmt: skip
     joints: dict[str, list] = {k: [] for k in keys}
@@ -219,11 +225,33 @@ def _observation_terms(obs_mgr, group: str) -> dict[str, dict]:
             entry["clip"] = list(cfg.clip)
         if cfg.scale is not None:
             entry["scale"] = float(cfg.scale)
-        history = group_cfg.history_length if group_cfg.history_length is not None else cfg.history_length
+        history = _history_length(group_cfg, cfg)
         if history > 0:
             entry["history_length"] = history
         out[name] = entry
     return out
+
+
+def _mjlab_term_lists(obs_mgr, group: str) -> dict[str, list]:
+    """mjlab's per-term lists of one observation group, in ``observation_names`` order: the scale (1 where
+    none), the clip as ``lo;hi`` (mjlab's sub-delimiter; ``-inf;inf`` where none), the history length, and
+    whether the history is flattened (always 1: the manager stacks a term's frames into one flat vector,
+    oldest first)."""
+    names = obs_mgr.term_names.get(group, [])
+    group_cfg = obs_mgr.groups.get(group)
+    cfgs = [group_cfg.terms[n] for n in names]
+    lo_hi = lambda clip: ";".join(format_metadata(float(x)) for x in (clip or (-math.inf, math.inf)))  # noqa: E731
+    return {
+        "observation_terms_scale": [1.0 if c.scale is None else float(c.scale) for c in cfgs],
+        "observation_terms_clip": [lo_hi(c.clip) for c in cfgs],
+        "observation_terms_history_length": [_history_length(group_cfg, c) for c in cfgs],
+        "observation_terms_flatten_history_dim": [1] * len(names),
+    }
+
+
+def _history_length(group_cfg, term_cfg) -> int:
+    """A term's history length: the group's when it sets one, else the term's."""
+    return group_cfg.history_length if group_cfg.history_length is not None else term_cfg.history_length
 
 
 def entity_mjcf(env, entity_name: str) -> str:

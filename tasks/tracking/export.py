@@ -2,10 +2,11 @@
 
 The plain export (``locomimic-export``, ``runner.export_onnx``) already carries the metadata G1
 stacks built on mjlab / BeyondMimic read: ``locomimic.export.env_metadata`` gives joint names,
-gains, nominal default pose, action scale and observation names, and picks up
-``anchor_body_name`` / ``body_names`` from :meth:`MotionCommand.export_metadata`.
-:func:`export_policy_with_motion` adds a model with input ``time_step`` that also returns one clip's
-reference at that frame.
+gains, nominal default pose, action scale, observation names and mjlab's per-term lists
+(``observation_terms_scale`` ...) and ``run_path``, and picks up ``anchor_body_name`` /
+``body_names`` from :meth:`MotionCommand.export_metadata`. :func:`export_policy_with_motion` adds a
+model with input ``time_step`` that also returns one clip's reference at that frame, with mjlab's
+input and output names.
 """
 
 from __future__ import annotations
@@ -56,8 +57,11 @@ class PolicyWithMotion(torch.nn.Module):
         return (self.policy(obs), *(getattr(self, name)[idx] for name in MOTION_OUTPUTS))
 
 
-def export_policy_with_motion(runner, env, path: str | Path, clip: int = 0, atol: float = 1e-5) -> Path:
-    """Export a PPO runner's policy with clip ``clip`` baked in; onnxruntime is checked on every output."""
+def export_policy_with_motion(runner, env, path: str | Path, clip: int = 0, atol: float = 1e-5,
+                              run_path: str = "local") -> Path:
+    """Export a PPO runner's policy with clip ``clip`` baked in; onnxruntime is checked on every output.
+
+    ``run_path`` is written as mjlab's metadata key of that name (where the policy came from)."""
     import numpy as np
     import onnx
     import onnxruntime as ort
@@ -79,7 +83,7 @@ def export_policy_with_motion(runner, env, path: str | Path, clip: int = 0, atol
         dynamic_axes={n: {0: "batch"} for n in ["obs", "time_step", *names]}, dynamo=False,
     )
     model = onnx.load(str(path))
-    meta = {**env_metadata(env), "motion_fps": float(cmd.motion.fps[clip]),
+    meta = {**env_metadata(env, run_path=run_path), "motion_fps": float(cmd.motion.fps[clip]),
             "motion_num_frames": module.num_frames}
     for key, value in meta.items():
         entry = model.metadata_props.add()
