@@ -1,4 +1,4 @@
-"""Motion data: the clip format, CSV conversion, LAFAN1 download and the on-device motion library.
+"""Motion data: the clip format, CSV and GMR conversion, LAFAN1 download and the on-device motion library.
 
 Names are imported from their modules at first use (:mod:`locomimic.utils.lazy`): ``locomimic-motion``
 answers a bad argument before torch and the simulator are imported.
@@ -18,6 +18,8 @@ _HOMES = {
     "MotionFetchError": "fetch",
     "default_cache_dir": "fetch",
     "fetch_lafan1": "fetch",
+    "convert_gmr": "gmr",
+    "read_gmr": "gmr",
     "MotionClip": "formats",
     "MotionFormatError": "formats",
     "load_csv": "formats",

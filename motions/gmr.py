@@ -146,10 +146,9 @@ def read_gmr(path: str | Path, quat_order: str = "xyzw") -> GmrMotion:
             f"{source}: refused to unpickle {e.qualified}: a GMR file holds only numpy arrays, numbers, strings, "
             f"lists and dicts, and loading anything else could run code"
         ) from None
-    except EOFError:
-        raise MotionFormatError(f"{source}: not a readable GMR pickle (the data ends early: a truncated file)") from None
     except Exception as e:  # noqa: BLE001  (garbage bytes raise any of a dozen types from pickle and numpy)
-        why = "the data ends early: a truncated file" if "truncated" in str(e) else f"{type(e).__name__}: {e}"
+        truncated = isinstance(e, EOFError) or "truncated" in str(e)
+        why = "the data ends early: a truncated file" if truncated else f"{type(e).__name__}: {e}"
         raise MotionFormatError(f"{source}: not a readable GMR pickle ({why})") from None
     if not isinstance(payload, dict):
         raise MotionFormatError(f"{source}: expected a GMR dict ({LAYOUT}), found a pickled {type(payload).__name__}")

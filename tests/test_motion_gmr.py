@@ -8,9 +8,12 @@ xyzw, ``local_body_pos`` the bodies with the root at the origin, unrotated.
 
 from __future__ import annotations
 
+import collections
 import os
 import pathlib
 import pickle
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +26,8 @@ from locomimic.motions.synth import default_walk_clip_path
 from locomimic.robots.unitree_g1 import JOINT_NAMES
 
 FRAMES = 40  # 0.8 s of the walk at 50 fps: stepping, so every joint moves
+STAND = "0,0,0.79,0,0,0,1," + ",".join(["0"] * 29)
+"""A CSV row: the pelvis 0.79 m up, upright (quaternion x y z w), every joint at 0."""
 
 
 def one_line(err: str) -> str:
@@ -70,7 +75,8 @@ def test_a_gmr_file_converts_to_the_clip_it_came_from(tmp_path, walk, capsys):
     np.testing.assert_allclose(clip.joint_pos, walk.joint_pos[ref], atol=1e-6)
     # every body recomputed by forward kinematics lands where the walk has it
     np.testing.assert_allclose(clip.body_pos_w, walk.body_pos_w[ref], atol=1e-5)
-    assert quat_error_magnitude(clip.body_quat_w.astype(np.float64), walk.body_quat_w[ref].astype(np.float64)).max() < 1e-5
+    rot_err = quat_error_magnitude(clip.body_quat_w.astype(np.float64), walk.body_quat_w[ref].astype(np.float64))
+    assert rot_err.max() < 1e-5
     # velocities are derived (central differences inside): the walk's own, away from the cut ends
     np.testing.assert_allclose(clip.body_lin_vel_w[1:-1], walk.body_lin_vel_w[ref][1:-1], atol=1e-3)
     np.testing.assert_allclose(clip.body_ang_vel_w[1:-1], walk.body_ang_vel_w[ref][1:-1], atol=1e-2)
@@ -88,7 +94,8 @@ def test_a_gmr_file_is_resampled_from_the_rate_it_states(tmp_path, walk, capsys)
     capsys.readouterr()
     assert motion_cli(["convert", str(pkl), "-o", str(out), "--input-fps", "30"]) == 2
     assert one_line(capsys.readouterr().err).endswith(
-        f"error: {pkl}: --input-fps 30 contradicts the file's fps 25 (a GMR file states its rate: leave --input-fps out)"
+        f"error: {pkl}: --input-fps 30 contradicts the file's fps 25 (a GMR file states its rate: leave "
+        f"--input-fps out)"
     )
 
 
@@ -193,6 +200,15 @@ def test_a_truncated_pickle_is_one_line_naming_the_file(tmp_path, walk, capsys):
         assert not (tmp_path / "cut.npz").exists()
 
 
+def test_a_bad_gmr_file_is_refused_before_torch_is_imported(tmp_path, walk):
+    pkl = write_pickle(tmp_path / "clip.pkl", gmr_payload(walk, root_rot=np.zeros((FRAMES, 4))))
+    code = ("import sys; from locomimic.cli.motion import main; rc = main(['convert', sys.argv[1]]); "
+            "print(rc, 'torch' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code, str(pkl)], capture_output=True, text=True, timeout=120)
+    assert out.stdout.split() == ["2", "False"], out.stderr
+    assert f"{pkl}: key root_rot: expected unit quaternions" in one_line(out.stderr)
+
+
 @pytest.mark.parametrize("key", ["fps", "root_pos", "root_rot", "dof_pos"])
 @pytest.mark.parametrize("command", ["convert", "info"])
 def test_a_pickle_missing_a_key_names_the_file_and_the_key(tmp_path, walk, capsys, key, command):
@@ -206,61 +222,68 @@ def test_a_pickle_missing_a_key_names_the_file_and_the_key(tmp_path, walk, capsy
     )
 
 
-def _bad_gmr(walk, **overrides):
-    return lambda path: write_pickle(path, gmr_payload(walk, **overrides))
+def _gmr(**overrides):
+    return lambda path, walk: write_pickle(path, gmr_payload(walk, **overrides))
+
+
+def _pickled(obj):
+    return lambda path, walk: write_pickle(path, obj)
+
+
+def _raw(data: bytes):
+    return lambda path, walk: path.write_bytes(data)
 
 
 def _nan_at(key: str, frame: int):
-    def make(walk):
-        a = gmr_payload(walk)[key].copy()
-        a[frame] = np.nan
-        return _bad_gmr(walk, **{key: a})
-    return make
+    def write(path, walk):
+        payload = gmr_payload(walk)
+        payload[key] = payload[key].copy()
+        payload[key][frame] = np.nan
+        write_pickle(path, payload)
+    return write
 
 
 BAD_INPUTS = {
-    # name: (file name, writer(walk) -> (path -> path), what the line says after the file name, extra argv)
-    "empty": ("clip.pkl", lambda walk: lambda p: (p.write_bytes(b""), p)[1], "not a readable GMR pickle", []),
-    "not a pickle": ("clip.pkl", lambda walk: lambda p: (p.write_bytes(b"\x80\x05garbage"), p)[1],
-                     "not a readable GMR pickle", []),
-    "a list": ("clip.pkl", lambda walk: lambda p: write_pickle(p, [1, 2, 3]), "expected a GMR dict", []),
-    "fps text": ("clip.pkl", lambda walk: _bad_gmr(walk, fps="30"), "key fps: expected a number > 0, found str", []),
-    "fps 0": ("clip.pkl", lambda walk: _bad_gmr(walk, fps=0), "key fps: expected a finite number > 0", []),
-    "root_pos 2-D": ("clip.pkl", lambda walk: _bad_gmr(walk, root_pos=np.zeros((FRAMES, 2))),
+    # case: (file name, writer(path, walk), what the line says after the file name, extra arguments)
+    "empty": ("clip.pkl", _raw(b""), "not a readable GMR pickle (the file is empty)", []),
+    "not a pickle": ("clip.pkl", _raw(b"\x80\x05garbage"), "not a readable GMR pickle", []),
+    "a list": ("clip.pkl", _pickled([1, 2, 3]), "expected a GMR dict", []),
+    "a dict subclass": ("clip.pkl", _pickled(collections.OrderedDict()), "refused to unpickle collections.OrderedDict",
+                        []),
+    "fps text": ("clip.pkl", _gmr(fps="30"), "key fps: expected a number > 0, found str", []),
+    "fps 0": ("clip.pkl", _gmr(fps=0), "key fps: expected a finite number > 0", []),
+    "root_pos 2-D": ("clip.pkl", _gmr(root_pos=np.zeros((FRAMES, 2))),
                      f"key root_pos: expected shape [T, 3], found [{FRAMES}, 2]", []),
-    "root_rot frames": ("clip.pkl", lambda walk: _bad_gmr(walk, root_rot=np.tile([0, 0, 0, 1.0], (FRAMES - 1, 1))),
+    "root_rot frames": ("clip.pkl", _gmr(root_rot=np.tile([0, 0, 0, 1.0], (FRAMES - 1, 1))),
                         f"key root_rot: expected shape [T, 4] (T = {FRAMES}, the frames of root_pos), found "
                         f"[{FRAMES - 1}, 4]", []),
-    "root_rot scaled": ("clip.pkl", lambda walk: _bad_gmr(walk, root_rot=np.tile([0, 0, 0, 2.0], (FRAMES, 1))),
-                        "key root_rot: expected unit quaternions (|q| within 0.001 of 1), found |q| = 2 at frame 0", []),
+    "root_rot scaled": ("clip.pkl", _gmr(root_rot=np.tile([0, 0, 0, 2.0], (FRAMES, 1))),
+                        "key root_rot: expected unit quaternions (|q| within 0.001 of 1), found |q| = 2 at frame 0",
+                        []),
     "dof_pos nan": ("clip.pkl", _nan_at("dof_pos", 7),
                     "key dof_pos: expected finite values, found a non-finite value at frame 7", []),
-    "dof_pos text": ("clip.pkl", lambda walk: _bad_gmr(walk, dof_pos="angles"),
-                     "key dof_pos: expected a numeric array [T, J]", []),
-    "23 joints": ("clip.pkl", lambda walk: _bad_gmr(walk, dof_pos=np.zeros((FRAMES, 23)), local_body_pos=None),
+    "dof_pos text": ("clip.pkl", _gmr(dof_pos="angles"), "key dof_pos: expected a numeric array [T, J]", []),
+    "23 joints": ("clip.pkl", _gmr(dof_pos=np.zeros((FRAMES, 23)), local_body_pos=None),
                   "key dof_pos: expected 29 columns (the G1's joints, left_hip_pitch_joint .. right_wrist_yaw_joint), "
                   "found 23", []),
-    "names count": ("clip.pkl", lambda walk: _bad_gmr(walk, link_body_list=["pelvis"]),
+    "names count": ("clip.pkl", _gmr(link_body_list=["pelvis"]),
                     "key link_body_list: expected 30 names (the bodies of local_body_pos), found 1", []),
-    "names not text": ("clip.pkl", lambda walk: _bad_gmr(walk, link_body_list=[1, 2]),
-                       "key link_body_list: expected a list of body names", []),
-    "input fps": ("clip.pkl", lambda walk: _bad_gmr(walk), "--input-fps 30 contradicts the file's fps 50",
-                  ["--input-fps", "30"]),
-    "a dict subclass": ("clip.pkl", lambda walk: lambda p: write_pickle(p, __import__("collections").OrderedDict()),
-                        "refused to unpickle collections.OrderedDict", []),
-    "missing": ("nowhere.pkl", lambda walk: lambda p: p, "motion file not found", []),
-    "csv columns": ("clip.csv", lambda walk: lambda p: (p.write_text("1,2,3\n"), p)[1], "expected 36 columns", []),
-    "csv bytes": ("clip.csv", lambda walk: lambda p: (p.write_bytes(b"\xff\xfe"), p)[1],
-                  "expected a UTF-8 text CSV", []),
-    "csv quat order": ("clip.csv", lambda walk: lambda p: (p.write_text("0,0,0.8,0,0,0,1," + ",".join(["0"] * 29)), p)[1],
-                       "--quat-order wxyz: a CSV's root quaternion is xyzw", ["--quat-order", "wxyz"]),
+    "names not text": ("clip.pkl", _gmr(link_body_list=[1, 2]), "key link_body_list: expected a list of body names",
+                       []),
+    "input fps": ("clip.pkl", _gmr(), "--input-fps 30 contradicts the file's fps 50", ["--input-fps", "30"]),
+    "missing": ("nowhere.pkl", lambda path, walk: None, "motion file not found", []),
+    "csv columns": ("clip.csv", _raw(b"1,2,3\n"), "expected 36 columns", []),
+    "csv bytes": ("clip.csv", _raw(b"\xff\xfe"), "expected a UTF-8 text CSV", []),
+    "csv quat order": ("clip.csv", _raw(STAND.encode()), "--quat-order wxyz: a CSV's root quaternion is xyzw",
+                       ["--quat-order", "wxyz"]),
 }
 
 
 @pytest.mark.parametrize("case", BAD_INPUTS, ids=list(BAD_INPUTS))
 def test_every_convert_error_names_the_file(tmp_path, walk, capsys, case):
-    name, writer, says, extra = BAD_INPUTS[case]
-    path = writer(walk)(tmp_path / name)
+    name, write, says, extra = BAD_INPUTS[case]
+    path = tmp_path / name
+    write(path, walk)
     out = tmp_path / "out.npz"
     assert motion_cli(["convert", str(path), "-o", str(out), *extra]) == 2
     line = one_line(capsys.readouterr().err)
