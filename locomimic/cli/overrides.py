@@ -7,7 +7,6 @@ that does not exist, a term replaced by a number or a value of the wrong kind fa
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 from locomimic.cli.settings import TASK_DEFAULT_ENV
@@ -80,23 +79,17 @@ def apply_env_overrides(env_cfg: Any, overrides: dict[str, Any]) -> Any:
     for key, value in overrides.items():
         if value is None and key in TASK_DEFAULT_ENV:  # null: the task's own value
             continue
-        if key == "num_envs":
-            if not isinstance(value, int) or value < 1:
-                raise ConfigError(f"env.num_envs: expected a positive integer, got {value!r}")
+        if key == "num_envs":  # env.num_envs is the scene's
             env_cfg.scene.num_envs = value
             continue
         set_path(env_cfg, key.split("."), value, key)
-    _check_episode_length(env_cfg)
+    _check_values(env_cfg)
     return env_cfg
 
 
-def _check_episode_length(env_cfg: Any) -> None:
-    """An episode of at least one env step: shorter would end every episode at its first step."""
-    length = getattr(env_cfg, "episode_length_s", None)
-    sim = getattr(env_cfg, "sim", None)
-    step = getattr(sim, "timestep", 0.0) * getattr(env_cfg, "decimation", 1)
-    if length is None or (isinstance(length, (int, float)) and not isinstance(length, bool)
-                          and math.isfinite(length) and length >= step and length > 0):
-        return
-    raise ConfigError(f"env.episode_length_s={length!r}: expected a positive number of seconds, at least one env "
-                      f"step ({step:g} s)")
+def _check_values(env_cfg: Any) -> None:
+    """Every number of the env config finite and in its range, the episode at least one env step long: what
+    the env checks when it is built, here before the run's other checks and any work."""
+    from locomimic.envs.manager_based_rl_env import check_env_cfg
+
+    check_env_cfg(env_cfg)

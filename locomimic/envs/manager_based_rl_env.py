@@ -54,6 +54,8 @@ from locomimic.managers.manager_term_config import (
 )
 from locomimic.scene import Scene, SceneCfg
 from locomimic.sim import Simulation, SimulationCfg
+from locomimic.utils.config import ConfigError
+from locomimic.utils.validation import at_least, check_config
 
 logger = logging.getLogger(__name__)
 
@@ -82,12 +84,12 @@ class ManagerBasedRlEnvCfg:
     """Curriculum terms, run at each reset; an env with one is never recorded as a CUDA graph."""
     sim: SimulationCfg = field(default_factory=SimulationCfg)
     """Physics options (timestep, solver, contact buffers)."""
-    decimation: int = 4
+    decimation: int = field(default=4, metadata=at_least(1))
     """Physics steps per env step."""
     episode_length_s: float = 10.0
     """Episode length [s]; ``max_episode_length`` is its number of env steps (rounded up); terms such as
     ``mdp.time_out`` end the episode there."""
-    seed: int = 0
+    seed: int = field(default=0, metadata=at_least(0))
     """Torch seed set when the env is built (``reset(seed=...)`` sets another)."""
     capture_step: bool = False
     """On CUDA, record the whole step (physics, managers, resets) as one CUDA graph and replay it
@@ -95,13 +97,21 @@ class ManagerBasedRlEnvCfg:
     Off by default until the replay is checked against the eager step on a GPU."""
 
 
+def check_env_cfg(cfg: ManagerBasedRlEnvCfg) -> None:
+    """Raise a ConfigError naming every bad number of the env config (sim, scene, every term and its params),
+    keyed as the command line sets it (``env.sim.timestep``; the worlds are ``env.num_envs``), and an episode
+    shorter than one env step."""
+    check_config(cfg, "env", renames={"env.scene.num_envs": "env.num_envs"})
+    length, step = cfg.episode_length_s, cfg.sim.timestep * cfg.decimation
+    if not length >= step:  # shorter would end every episode at its first step
+        raise ConfigError(f"env.episode_length_s={length!r}: expected a positive number of seconds, at least one env "
+                          f"step ({step:g} s)")
+
+
 class ManagerBasedRlEnv:
     def __init__(self, cfg: ManagerBasedRlEnvCfg, device: str | torch.device = "cpu"):
         self.cfg = cfg
-        if cfg.scene.num_envs < 1:
-            raise ValueError(f"scene.num_envs must be >= 1, got {cfg.scene.num_envs}")
-        if cfg.decimation < 1:
-            raise ValueError(f"decimation must be >= 1, got {cfg.decimation}")
+        check_env_cfg(cfg)  # before anything is built: a bad value fails here, naming its key
         torch.manual_seed(cfg.seed)
         self.scene = Scene(cfg.scene)
         self.sim = Simulation(self.scene.mj_model, cfg.scene.num_envs, device, cfg.sim, self.scene.mj_data)

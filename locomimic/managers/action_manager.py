@@ -7,13 +7,14 @@ position actuators hold it for every physics substep, so the whole decimation lo
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import torch
 
 from locomimic.managers.manager_base import active
 from locomimic.managers.manager_term_config import ActionTermCfg
 from locomimic.scene.entity import resolve_expr, resolve_values
+from locomimic.utils.validation import ordered_pair
 
 
 class JointPositionAction:
@@ -67,7 +68,7 @@ class JointPositionActionCfg(ActionTermCfg):
     """Target = offset + scale x action [rad or m per unit action], a scalar or ``{joint regex: value}``."""
     use_default_offset: bool = True
     """Offset the targets by the entity's default joint positions (else by 0)."""
-    clip: tuple[float, float] | None = None
+    clip: tuple[float, float] | None = field(default=None, metadata=ordered_pair())
     """Clip the raw action before scaling."""
 
 

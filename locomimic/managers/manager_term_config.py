@@ -6,6 +6,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from locomimic.utils.validation import at_least, non_negative, ordered_pair
+
 
 @dataclass(kw_only=True)
 class ManagerTermBaseCfg:
@@ -26,7 +28,7 @@ class UniformNoiseCfg:
 
 @dataclass(kw_only=True)
 class GaussianNoiseCfg:
-    std: float = 0.0
+    std: float = field(default=0.0, metadata=non_negative())
     """Standard deviation of the additive noise, in the term's units."""
     mean: float = 0.0
     """Mean of the additive noise."""
@@ -39,11 +41,11 @@ NoiseCfg = UniformNoiseCfg | GaussianNoiseCfg
 class ObservationTermCfg(ManagerTermBaseCfg):
     noise: NoiseCfg | None = None
     """Additive noise, applied when the group's corruption is on and the env is not in eval mode."""
-    clip: tuple[float, float] | None = None
+    clip: tuple[float, float] | None = field(default=None, metadata=ordered_pair())
     """``(lo, hi)`` the value (after noise) is clamped to; None: no clipping."""
     scale: float | None = None
     """Factor applied after noise and clipping; None: 1."""
-    history_length: int = 0
+    history_length: int = field(default=0, metadata=at_least(0))
     """Stack the last ``history_length`` frames (oldest first); 0 = current frame only."""
 
 
@@ -55,7 +57,7 @@ class ObservationGroupCfg:
     """One ``[num_envs, dim]`` tensor for the group; False: the list of the terms' tensors."""
     enable_corruption: bool = False
     """Add the terms' noise (training only: ``env.eval_mode()`` turns it off)."""
-    history_length: int | None = None
+    history_length: int | None = field(default=None, metadata=at_least(0))
     """Overrides every term's history length when set."""
 
 
@@ -86,7 +88,7 @@ class TerminationTermCfg(ManagerTermBaseCfg):
 class CommandTermCfg:
     class_type: type
     """The command term class (a ``CommandTerm``), built as ``class_type(cfg, env)``."""
-    resampling_time_range: tuple[float, float] = (1e9, 1e9)
+    resampling_time_range: tuple[float, float] = field(default=(1e9, 1e9), metadata=ordered_pair(low=0))
     """Seconds between resamples; the default never resamples within an episode."""
 
 
@@ -94,7 +96,7 @@ class CommandTermCfg:
 class EventTermCfg(ManagerTermBaseCfg):
     mode: Literal["startup", "reset", "interval"]
     """When the term runs: once at start-up (may expand model fields), at each reset, or on a per-world timer."""
-    interval_range_s: tuple[float, float] | None = None
+    interval_range_s: tuple[float, float] | None = field(default=None, metadata=ordered_pair(low=0))
     """For ``interval`` terms: per-env time between firings, sampled uniformly."""
 
 

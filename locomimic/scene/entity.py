@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import mujoco
 
 from locomimic.scene.entity_data import EntityData
+from locomimic.utils.validation import non_negative, positive
 
 
 def resolve_expr(exprs: Sequence[str] | str, names: Sequence[str], what: str, owner: str) -> list[int]:
@@ -55,13 +56,13 @@ class ActuatorCfg:
 
     joint_names_expr: tuple[str, ...]
     """Regexes (full match) of the joints this group drives."""
-    stiffness: float | dict[str, float]
+    stiffness: float | dict[str, float] = field(metadata=non_negative())
     """Proportional gain kp [N m / rad or N / m], a scalar or ``{joint regex: value}``."""
-    damping: float | dict[str, float]
+    damping: float | dict[str, float] = field(metadata=non_negative())
     """Derivative gain kd [N m s / rad]."""
-    effort_limit: float | dict[str, float]
+    effort_limit: float | dict[str, float] = field(metadata=positive())
     """Symmetric force/torque limit of the actuator."""
-    armature: float | dict[str, float] = 0.0
+    armature: float | dict[str, float] = field(default=0.0, metadata=non_negative())
     """Reflected rotor inertia added to the joint [kg m^2]."""
 
 
@@ -85,7 +86,7 @@ class EntityCfg:
     """The default state: what ``Simulation.reset`` restores and events offset."""
     actuators: tuple[ActuatorCfg, ...] = ()
     """PD position actuator groups added to the spec; a joint may belong to one group at most."""
-    soft_joint_pos_limit_factor: float = 1.0
+    soft_joint_pos_limit_factor: float = field(default=1.0, metadata=positive())
     """Soft limits are this fraction of the joint range, about its centre (for joint-limit penalties)."""
 
 

@@ -11,21 +11,22 @@ from dataclasses import dataclass, field
 import mujoco
 
 from locomimic.scene.entity import Entity, EntityCfg, add_pd_actuators, resolve_expr
+from locomimic.utils.validation import at_least, non_negative
 
 
 @dataclass(kw_only=True)
 class TerrainCfg:
     """A ground plane at z = 0 (the geom ``terrain``)."""
 
-    friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
+    friction: tuple[float, float, float] = field(default=(1.0, 0.005, 0.0001), metadata=non_negative())
     """Sliding, torsional and rolling friction of the plane."""
-    size: tuple[float, float, float] = (0.0, 0.0, 0.05)
+    size: tuple[float, float, float] = field(default=(0.0, 0.0, 0.05), metadata=non_negative())
     """Plane half-sizes; 0 means infinite."""
 
 
 @dataclass(kw_only=True)
 class SceneCfg:
-    num_envs: int = 1
+    num_envs: int = field(default=1, metadata=at_least(1))
     """Number of parallel worlds."""
     entities: dict[str, EntityCfg] = field(default_factory=dict)
     """Entities by name; each is attached under the prefix ``"<name>/"`` and looked up as ``scene[name]``."""

@@ -23,6 +23,8 @@ import numpy as np
 import torch
 import warp as wp
 
+from locomimic.utils.validation import at_least, positive
+
 _DRIVER_WARNING = "Could not find or load the NVIDIA CUDA driver"
 
 
@@ -61,11 +63,11 @@ import mujoco_warp as mjw  # noqa: E402  (after the warp config)
 
 @dataclass(kw_only=True)
 class SimulationCfg:
-    timestep: float = 0.005
+    timestep: float = field(default=0.005, metadata=positive("seconds"))
     """Physics step [s]."""
-    iterations: int = 10
+    iterations: int = field(default=10, metadata=at_least(1))
     """Constraint solver iterations."""
-    ls_iterations: int = 20
+    ls_iterations: int = field(default=20, metadata=at_least(1))
     """Line-search iterations of the Newton/CG solver."""
     solver: Literal["newton", "cg"] = "newton"
     """Constraint solver: Newton or conjugate gradient."""
@@ -74,11 +76,11 @@ class SimulationCfg:
     velocity gains, without the Coriolis derivatives)."""
     gravity: tuple[float, float, float] | None = None
     """Override the model's gravity (e.g. the passive walker's rotated gravity)."""
-    nconmax: int | None = None
+    nconmax: int | None = field(default=None, metadata=at_least(0))
     """Contacts per world; None sizes from the model (``contacts_per_geom_pair`` x colliding pairs, capped)."""
-    njmax: int | None = None
+    njmax: int | None = field(default=None, metadata=at_least(0))
     """Constraint rows per world; None sizes from the model."""
-    contacts_per_world: int | None = None
+    contacts_per_world: int | None = field(default=None, metadata=at_least(0))
     """Shortcut: set both buffers from a contact budget per world."""
     use_graph: bool = True
     """Capture the physics substeps once and replay them: a CUDA graph on GPU, warp's CPU graph
