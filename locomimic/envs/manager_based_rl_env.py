@@ -54,12 +54,19 @@ from locomimic.managers.manager_term_config import (
 )
 from locomimic.scene import Scene, SceneCfg
 from locomimic.sim import Simulation, SimulationCfg
+from locomimic.sim.memory import sim_bytes_per_world
 from locomimic.utils.config import ConfigError
+from locomimic.utils.memory import check_fits
 from locomimic.utils.validation import at_least, check_config
 
 logger = logging.getLogger(__name__)
 
 _NOT_STATE = ("obs", "extras", "_step_graphs")  # step outputs and the recordings themselves
+
+ENV_COPIES_OF_STATE = 16
+"""The env's own buffers of a world, in float32 copies of its state (``nq + nv + nu + 13 nbody + nsensordata``):
+observation groups and their noise, the managers' per-world buffers, the commands' state, a step's
+temporaries. Measured: G1 tracking 17 kB a world beside the sim (this allows 33 kB), Cartpole under 1 kB (2.8)."""
 
 
 @dataclass(kw_only=True)
@@ -108,12 +115,30 @@ def check_env_cfg(cfg: ManagerBasedRlEnvCfg) -> None:
                           f"step ({step:g} s)")
 
 
+def estimate_bytes_per_world(cfg: ManagerBasedRlEnvCfg, scene: Scene) -> int:
+    """Device bytes one world of ``cfg`` takes: the sim's (its data, the scratch of the captured substeps, the
+    randomized model fields, :func:`~locomimic.sim.memory.sim_bytes_per_world`) and the env's own buffers
+    (:data:`ENV_COPIES_OF_STATE`). Allocates nothing that grows with ``num_envs``."""
+    m = scene.mj_model
+    fields = list(cfg.sim.extra_model_fields)
+    for term in (t for t in cfg.events.values() if t is not None):
+        fields += list(getattr(term.func, "model_fields", ()))
+        if isinstance(term.params.get("field"), str):  # mdp.randomize_field
+            fields.append(term.params["field"])
+    sim = sim_bytes_per_world(m, scene.mj_data, cfg.sim, cfg.decimation, fields)
+    state = m.nq + m.nv + m.nu + 13 * m.nbody + m.nsensordata
+    return sim + 4 * ENV_COPIES_OF_STATE * int(state)
+
+
 class ManagerBasedRlEnv:
     def __init__(self, cfg: ManagerBasedRlEnvCfg, device: str | torch.device = "cpu"):
         self.cfg = cfg
         check_env_cfg(cfg)  # before anything is built: a bad value fails here, naming its key
         torch.manual_seed(cfg.seed)
         self.scene = Scene(cfg.scene)
+        self.bytes_per_world = estimate_bytes_per_world(cfg, self.scene)
+        """The estimate of the device memory a world takes (sim and env buffers), checked before allocating."""
+        check_fits(cfg.scene.num_envs, self.bytes_per_world, device)
         self.sim = Simulation(self.scene.mj_model, cfg.scene.num_envs, device, cfg.sim, self.scene.mj_data)
         self.device = self.sim.device
         self.num_envs = cfg.scene.num_envs
