@@ -8,6 +8,7 @@ from pathlib import Path
 
 import yaml
 
+from locomimic.agents.ppo.config import check_ppo_config, check_ppo_memory
 from locomimic.registry import register_agent
 
 CONFIG = Path(__file__).with_name("config.yaml")
@@ -20,8 +21,11 @@ def ppo_config() -> dict:
 
 def make_runner(env, cfg: dict, log_dir=None, device: str = "cpu", logger_backend: str = "tensorboard",
                 project: str = "locomimic"):
+    """A :class:`PpoRunner` for ``env``, once ``cfg``'s values and the memory of its rollout are checked."""
     from locomimic.agents.ppo.runner import PpoRunner
 
+    check_ppo_config(cfg, env.num_envs)
+    check_ppo_memory(cfg, env, device)
     return PpoRunner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
 

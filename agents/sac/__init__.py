@@ -9,8 +9,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
-from locomimic.agents.sac.config import SacCfg, mean_sac_cfg
+from locomimic.agents.sac.config import SacCfg, mean_sac_cfg, replay_bytes_per_env
 from locomimic.registry import register_agent
+from locomimic.utils.memory import check_fits
 
 if TYPE_CHECKING:  # the runner (torch) is imported when a runner is made: registering stays light
     import torch
@@ -26,11 +27,16 @@ def make_runner(
     logger_backend: Literal["tensorboard", "wandb", "none"] = "tensorboard",
     project: str = "locomimic",
 ) -> SacRunner:
-    """A :class:`SacRunner` for ``env``; a dict ``cfg`` is validated by :meth:`SacCfg.from_dict`."""
+    """A :class:`SacRunner` for ``env``; a dict ``cfg`` is validated by :meth:`SacCfg.from_dict`, and the
+    replay buffer of ``env.num_envs`` envs must fit in the device's free memory."""
     from locomimic.agents.sac.runner import SacRunner
 
     if not isinstance(cfg, SacCfg):
         cfg = SacCfg.from_dict(dict(cfg))
+    if hasattr(env, "observation_dims"):
+        check_fits(env.num_envs, replay_bytes_per_env(cfg, env.observation_dims, env.num_actions), device,
+                   needs=f"the replay buffer of {cfg.buffer_capacity_per_env} steps a world needs",
+                   taken_per_world=getattr(env, "bytes_per_world", 0))
     return SacRunner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from locomimic.utils.config import DictConfigMixin
+from locomimic.utils.validation import check_config, check_rules
 
 
 @dataclass(kw_only=True)
@@ -95,6 +96,7 @@ class SacCfg(DictConfigMixin):
     """Write ``model_<iteration>.pt`` every this many iterations (and at the end of ``learn``)."""
 
     def __post_init__(self) -> None:
+        check_config(self, "agent")  # every number finite, every int an integer
         checks = {
             "log_std_min < log_std_max": self.log_std_min < self.log_std_max,
             "v_min < v_max": self.v_min < self.v_max,
@@ -102,6 +104,11 @@ class SacCfg(DictConfigMixin):
             "0 < gamma <= 1": 0 < self.gamma <= 1,
             "0 < tau <= 1": 0 < self.tau <= 1,
             "alpha_init > 0": self.alpha_init > 0,
+            "actor_lr > 0": self.actor_lr > 0,
+            "critic_lr > 0": self.critic_lr > 0,
+            "alpha_lr > 0": self.alpha_lr > 0,
+            "actor_hidden_dims >= 1 each": all(d >= 1 for d in self.actor_hidden_dims),
+            "critic_hidden_dims >= 1 each": all(d >= 1 for d in self.critic_hidden_dims),
             "batch_size >= 1": self.batch_size >= 1,
             "num_updates_per_iteration >= 0": self.num_updates_per_iteration >= 0,
             "policy_frequency >= 1": self.policy_frequency >= 1,
@@ -112,7 +119,16 @@ class SacCfg(DictConfigMixin):
             "save_interval >= 1": self.save_interval >= 1,
             "max_grad_norm is None or > 0": self.max_grad_norm is None or self.max_grad_norm > 0,
         }
-        self._check(checks)
+        check_rules(self, checks, "agent")
+
+
+def replay_bytes_per_env(cfg: SacCfg, obs_dims: dict[str, int], num_actions: int) -> int:
+    """Bytes of one env's replay storage (:class:`~locomimic.rl.ReplayBuffer`, allocated in full when the runner
+    is built): ``buffer_capacity_per_env`` transitions of the actor's and the critic's observation groups
+    (and the next ones), the action and the reward in float32, and two flags."""
+    critic = cfg.critic_obs_group if cfg.critic_obs_group in obs_dims else cfg.actor_obs_group
+    obs = sum(obs_dims.get(g, 0) for g in {cfg.actor_obs_group, critic})
+    return cfg.buffer_capacity_per_env * (4 * (2 * obs + num_actions + 1) + 2)
 
 
 def mean_sac_cfg(**overrides: Any) -> SacCfg:

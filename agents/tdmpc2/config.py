@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from locomimic.utils.config import DictConfigMixin
+from locomimic.utils.validation import check_config, check_rules
 
 
 @dataclass(kw_only=True)
@@ -121,8 +122,11 @@ class TdMpc2Cfg(DictConfigMixin):
     """Write ``model_<iteration>.pt`` every this many iterations (and at the end of ``learn``)."""
 
     def __post_init__(self) -> None:
+        check_config(self, "agent")  # every number finite, every int an integer
         checks = {
-            "latent_dim a multiple of simnorm_dim": self.latent_dim % self.simnorm_dim == 0,
+            **{f"{n} >= 1": getattr(self, n) >= 1 for n in ("latent_dim", "enc_dim", "mlp_dim", "simnorm_dim")},
+            "latent_dim a multiple of simnorm_dim": self.simnorm_dim < 1 or self.latent_dim % self.simnorm_dim == 0,
+            "simnorm_temperature > 0": self.simnorm_temperature > 0,
             "num_enc_layers >= 1": self.num_enc_layers >= 1,
             "num_q >= 2": self.num_q >= 2,
             "0 <= dropout < 1": 0 <= self.dropout < 1,
@@ -133,6 +137,11 @@ class TdMpc2Cfg(DictConfigMixin):
             "horizon >= 1": self.horizon >= 1,
             "0 < rho <= 1": 0 < self.rho <= 1,
             "0 < tau <= 1": 0 < self.tau <= 1,
+            **{f"{n} >= 0": getattr(self, n) >= 0
+               for n in ("consistency_coef", "reward_coef", "value_coef", "termination_coef", "entropy_coef")},
+            "lr > 0": self.lr > 0,
+            "enc_lr_scale > 0": self.enc_lr_scale > 0,
+            "grad_clip_norm > 0": self.grad_clip_norm > 0,
             "batch_size >= 1": self.batch_size >= 1,
             "updates_per_collect >= 0": self.updates_per_collect >= 0,
             "buffer_size >= 1": self.buffer_size >= 1,
@@ -148,4 +157,4 @@ class TdMpc2Cfg(DictConfigMixin):
             "log_interval >= 1": self.log_interval >= 1,
             "save_interval >= 1": self.save_interval >= 1,
         }
-        self._check(checks)
+        check_rules(self, checks, "agent")

@@ -32,6 +32,10 @@ def build_runner(env, agent: str, agent_cfg: dict, log_dir, device: str, logger_
         if "unexpected keyword argument" not in str(e):
             raise
         raise ConfigError(f"agent config ({agent}): {e}; check the agent.* overrides") from None
+    except KeyError as e:  # a misspelled +agent.<key> of a config dataclass (DictConfigMixin.from_dict)
+        if "unknown key" not in str(e):
+            raise
+        raise ConfigError(f"agent config ({agent}): {e.args[0]}; check the agent.* overrides") from None
 
 
 def load_run(run_dir: str | Path, device: str = "auto", num_envs: int | None = None, checkpoint: str | None = None,

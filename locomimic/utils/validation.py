@@ -6,8 +6,11 @@ lists and tuples) and checks every int and float in it:
 - finite (no NaN, no infinity), always;
 - an integer where the field's type is ``int``, and one of the choices where it is a ``Literal``;
 - inside the range a field declares next to its definition, ``field(default=0.005, metadata=positive("seconds"))``
-  (:func:`positive`, :func:`at_least`, :func:`non_negative`, :func:`ordered_pair`). A subclass that
-  redefines a field's default keeps the rule its base class declared.
+  (:func:`positive`, :func:`at_least`, :func:`count`, :func:`between`, :func:`non_negative`,
+  :func:`ordered_pair`). A subclass that redefines a field's default keeps the rule its base class declared.
+
+A plain dict config (PPO's rsl-rl dict) has no fields: its rules are a table by dotted key, passed as
+``rules``. Rules across fields (``v_min < v_max``) are :func:`check_rules`.
 
 Terms' ``params`` dicts have no fields to declare rules on; the few names with a meaning of their own
 (:func:`_param_bound`: ``std`` > 0, ``*_range`` / ``bounds`` pairs low <= high) are checked by name.
@@ -21,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+import re
 import types
 import typing
 from dataclasses import dataclass
@@ -41,6 +45,8 @@ class Bound:
     high: float | None = None
     low_open: bool = False
     pair: bool = False
+    integer: bool = False
+    """An integer even where no type hint says so (a dict's value)."""
     unit: str = ""
 
     def allows(self, x: float) -> bool:
@@ -51,6 +57,7 @@ class Bound:
     def describe(self, integer: bool) -> str:
         """What is allowed, as the error says it: ``a positive integer``, ``a number >= 0``..."""
         unit = f" {self.unit}" if self.unit else ""
+        integer = integer or self.integer
         if self.pair:
             above = "" if self.low is None else f", both >= {self.low:g}"
             return f"a (low, high) pair with low <= high{above}"
@@ -67,17 +74,39 @@ class Bound:
             parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
         if self.high is not None:
             parts.append(f"<= {self.high:g}")
-        return f"a finite number {' and '.join(parts)}{unit}".rstrip() if parts else "a finite number"
+        return f"a number {' and '.join(parts)}{unit}" if parts else "a finite number"
+
+
+    def describe_each(self, integer: bool) -> str:
+        """What each item of a vector may be: ``positive integers``, ``numbers >= 0``, ``finite numbers``."""
+        one = self.describe(integer)
+        if one.startswith("a positive "):
+            return f"positive {one.split()[2]}s"
+        if one.startswith("an integer"):
+            return "integers" + one.removeprefix("an integer")
+        if one.startswith("a number"):
+            return "numbers" + one.removeprefix("a number")
+        return "finite numbers" if one == "a finite number" else one
 
 
 def positive(unit: str = "") -> dict:
-    """``field(metadata=...)`` of a number that must be > 0 (``unit``: ``"seconds"`` -> "a positive number of seconds")."""
+    """``field(metadata=...)`` of a number > 0 (``unit="seconds"``: "expected a positive number of seconds")."""
     return {RULE: Bound(low=0, low_open=True, unit=unit)}
 
 
 def at_least(low: float, high: float | None = None) -> dict:
     """``field(metadata=...)`` of a number (an integer where the field is an ``int``) ``low <= x <= high``."""
     return {RULE: Bound(low=low, high=high)}
+
+
+def count(low: int = 1) -> dict:
+    """``field(metadata=...)`` or ``rules`` entry of an integer >= ``low`` (each item of a list of them)."""
+    return {RULE: Bound(low=low, integer=True)}
+
+
+def between(low: float, high: float, low_open: bool = False) -> dict:
+    """``field(metadata=...)`` or ``rules`` entry of a number in ``[low, high]`` (``(low, high]`` when ``low_open``)."""
+    return {RULE: Bound(low=low, high=high, low_open=low_open)}
 
 
 def non_negative() -> dict:
@@ -99,23 +128,41 @@ def _param_bound(name: str) -> Bound | None:
     return None
 
 
-def check_config(cfg: Any, prefix: str, renames: dict[str, str] | None = None) -> None:
+def check_config(cfg: Any, prefix: str, renames: dict[str, str] | None = None,
+                 rules: dict[str, dict] | None = None) -> None:
     """Raise one ConfigError naming every number of ``cfg`` that is not finite, not an integer where one
     is expected, not one of a ``Literal``'s choices, or outside its field's :class:`Bound`.
 
     Keys are ``prefix.field.key...`` (``env.rewards.alive.weight``); ``renames`` maps a key to the one the
-    command line uses (``{"env.scene.num_envs": "env.num_envs"}``).
+    command line uses (``{"env.scene.num_envs": "env.num_envs"}``); ``rules`` gives the rules of keys
+    below ``prefix`` that no field declares (``{"algorithm.gamma": between(0, 1, low_open=True)}``).
     """
     errors: list[str] = []
-    _Walk(errors, renames or {}).visit(cfg, prefix, None, None, ())
+    table = {f"{prefix}.{k}": v[RULE] for k, v in (rules or {}).items()}
+    _Walk(errors, renames or {}, table).visit(cfg, prefix, None, None, ())
     if errors:
         raise ConfigError("; ".join(dict.fromkeys(errors)))
 
 
+def check_rules(cfg: Any, rules: dict[str, bool], prefix: str) -> None:
+    """Raise one ConfigError naming every rule across fields that fails (``{"v_min < v_max": ok}``) with the
+    values of the fields it names: ``agent.v_min=1.0, agent.v_max=0.0: expected v_min < v_max``."""
+    fields = {f.name for f in dataclasses.fields(cfg)}
+    failed = []
+    for rule, ok in rules.items():
+        if not ok:
+            names = [n for n in dict.fromkeys(re.findall(r"[A-Za-z_]\w*", rule)) if n in fields]
+            values = ", ".join(f"{prefix}.{n}={getattr(cfg, n)!r}" for n in names)
+            failed.append(f"{values}: expected {rule}")
+    if failed:
+        raise ConfigError("; ".join(failed))
+
+
 class _Walk:
-    def __init__(self, errors: list[str], renames: dict[str, str]):
+    def __init__(self, errors: list[str], renames: dict[str, str], rules: dict[str, Bound]):
         self.errors = errors
         self.renames = renames
+        self.rules = rules
 
     def fail(self, key: str, value: Any, expected: str) -> None:
         self.errors.append(f"{self.renames.get(key, key)}={value!r}: expected {expected}")
@@ -124,6 +171,7 @@ class _Walk:
         if id(value) in parents:  # a config that contains itself
             return
         kinds, choices = _hint_kinds(hint)
+        bound = bound or self.rules.get(key)
         if value is None:
             return
         if kinds and kinds <= {int, float} and (isinstance(value, bool) or not isinstance(value, numbers.Real)):
@@ -152,7 +200,7 @@ class _Walk:
             self.sequence(value, key, hint, bound, parents)
 
     def number(self, x: numbers.Real, key: str, kinds: set, bound: Bound | None) -> None:
-        integer = kinds == {int}
+        integer = kinds == {int} or (bound is not None and bound.integer)
         if bound is not None and bound.pair:  # a lone number among pairs (a term's own meaning): finite
             bound = None
         if not math.isfinite(x):
@@ -165,15 +213,17 @@ class _Walk:
     def sequence(self, seq: list | tuple, key: str, hint: Any, bound: Bound | None, parents: tuple[int, ...]) -> None:
         nums = [v for v in seq if isinstance(v, numbers.Real) and not isinstance(v, bool)]
         if seq and len(nums) == len(seq):  # a vector: judged as a whole, named as a whole
-            if bound is not None and bound.pair:
+            integers = _item_hint(hint) is int or (bound is not None and bound.integer)
+            each = (bound or Bound()).describe_each(integers)
+            if integers and not all(isinstance(v, numbers.Integral) for v in seq):
+                self.fail(key, seq, each)
+            elif bound is not None and bound.pair:
                 ok = len(seq) == 2 and all(math.isfinite(v) for v in seq) and seq[0] <= seq[1]
                 ok = ok and (bound.low is None or seq[0] >= bound.low)
                 if not ok:
                     self.fail(key, seq, bound.describe(False))
-            elif not all(math.isfinite(v) for v in seq):
-                self.fail(key, seq, "finite numbers")
-            elif bound is not None and not all(bound.allows(v) for v in seq):
-                self.fail(key, seq, "numbers each " + bound.describe(False).removeprefix("a finite number "))
+            elif not all(math.isfinite(v) for v in seq) or (bound is not None and not all(map(bound.allows, seq))):
+                self.fail(key, seq, each)
             return
         for i, v in enumerate(seq):
             self.visit(v, f"{key}[{i}]", _item_hint(hint), bound, (*parents, id(seq)))
