@@ -11,10 +11,12 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
-
-import torch
+from typing import TYPE_CHECKING
 
 from locomimic.utils.config import ConfigError
+
+if TYPE_CHECKING:  # torch is imported when a device is asked about: importing this module stays light
+    import torch
 
 
 def format_bytes(n: float) -> str:
@@ -63,6 +65,8 @@ def _host_free() -> int | None:
 
 def free_memory(device: str | torch.device) -> tuple[int, str] | None:
     """``(bytes free, the device's name in a message)``, or None where it cannot be told."""
+    import torch
+
     device = torch.device(device)
     if device.type == "cuda":
         free, _ = torch.cuda.mem_get_info(device)
