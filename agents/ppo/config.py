@@ -50,10 +50,9 @@ def ppo_bytes_per_world(cfg: dict, obs_dims: dict[str, int], num_actions: int) -
 
     - the rollout storage, ``T = num_steps_per_env`` steps of every observation group, the action, its mean
       and std, and 8 scalars (reward, done, value, return, advantage, log-prob ...);
-    - the update: the ``T / num_mini_batches`` transitions a world gives each mini-batch, 4 floats (the
-      activations and their gradients) for every input, hidden unit and output of the actor and the critic.
-
-    Measured with RSS (G1 tracking, 64 -> 512 worlds): 229 kB a world, estimated 272 kB; Cartpole 23 / 38 kB.
+    - the update: the ``T / num_mini_batches`` transitions a world gives each mini-batch, 6 floats for every
+      input, hidden unit and output of the actor and the critic (the activations, their gradients, the
+      mini-batch's copies: a factor fitted to RSS, docs/reliability.md).
     """
     steps = cfg.get("num_steps_per_env", 24)
     batches = cfg.get("algorithm", {}).get("num_mini_batches", 1)
@@ -62,7 +61,7 @@ def ppo_bytes_per_world(cfg: dict, obs_dims: dict[str, int], num_actions: int) -
     critic_in = sum(obs_dims.get(g, 0) for g in groups.get("critic", groups.get("actor", ["policy"])))
     hidden = sum(cfg.get("actor", {}).get("hidden_dims", [])) + sum(cfg.get("critic", {}).get("hidden_dims", []))
     storage = steps * (sum(obs_dims.values()) + 3 * num_actions + 8)
-    update = -(-steps // batches) * 4 * (actor_in + critic_in + hidden + 2 * num_actions + 2)
+    update = -(-steps // batches) * 6 * (actor_in + critic_in + hidden + 2 * num_actions + 2)
     return 4 * (storage + update)
 
 
