@@ -76,7 +76,6 @@ class Bound:
             parts.append(f"<= {self.high:g}")
         return f"a number {' and '.join(parts)}{unit}" if parts else "a finite number"
 
-
     def describe_each(self, integer: bool) -> str:
         """What each item of a vector may be: ``positive integers``, ``numbers >= 0``, ``finite numbers``."""
         one = self.describe(integer)
