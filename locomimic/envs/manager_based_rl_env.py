@@ -54,10 +54,19 @@ from locomimic.managers.manager_term_config import (
 )
 from locomimic.scene import Scene, SceneCfg
 from locomimic.sim import Simulation, SimulationCfg
+from locomimic.sim.memory import sim_bytes_per_world
+from locomimic.utils.config import ConfigError
+from locomimic.utils.memory import check_fits
+from locomimic.utils.validation import at_least, check_config
 
 logger = logging.getLogger(__name__)
 
 _NOT_STATE = ("obs", "extras", "_step_graphs")  # step outputs and the recordings themselves
+
+ENV_COPIES_OF_STATE = 16
+"""The env's own buffers of a world, in float32 copies of its state (``nq + nv + nu + 13 nbody + nsensordata``):
+observation groups and their noise, the managers' per-world buffers, the commands' state, a step's
+temporaries. Measured: G1 tracking 17 kB a world beside the sim (this allows 33 kB), Cartpole under 1 kB (2.8)."""
 
 
 @dataclass(kw_only=True)
@@ -82,12 +91,12 @@ class ManagerBasedRlEnvCfg:
     """Curriculum terms, run at each reset; an env with one is never recorded as a CUDA graph."""
     sim: SimulationCfg = field(default_factory=SimulationCfg)
     """Physics options (timestep, solver, contact buffers)."""
-    decimation: int = 4
+    decimation: int = field(default=4, metadata=at_least(1))
     """Physics steps per env step."""
     episode_length_s: float = 10.0
     """Episode length [s]; ``max_episode_length`` is its number of env steps (rounded up); terms such as
     ``mdp.time_out`` end the episode there."""
-    seed: int = 0
+    seed: int = field(default=0, metadata=at_least(0))
     """Torch seed set when the env is built (``reset(seed=...)`` sets another)."""
     capture_step: bool = False
     """On CUDA, record the whole step (physics, managers, resets) as one CUDA graph and replay it
@@ -95,15 +104,41 @@ class ManagerBasedRlEnvCfg:
     Off by default until the replay is checked against the eager step on a GPU."""
 
 
+def check_env_cfg(cfg: ManagerBasedRlEnvCfg) -> None:
+    """Raise a ConfigError naming every bad number of the env config (sim, scene, every term and its params),
+    keyed as the command line sets it (``env.sim.timestep``; the worlds are ``env.num_envs``), and an episode
+    shorter than one env step."""
+    check_config(cfg, "env", renames={"env.scene.num_envs": "env.num_envs"})
+    length, step = cfg.episode_length_s, cfg.sim.timestep * cfg.decimation
+    if not length >= step:  # shorter would end every episode at its first step
+        raise ConfigError(f"env.episode_length_s={length!r}: expected a positive number of seconds, at least one env "
+                          f"step ({step:g} s)")
+
+
+def estimate_bytes_per_world(cfg: ManagerBasedRlEnvCfg, scene: Scene) -> int:
+    """Device bytes one world of ``cfg`` takes: the sim's (its data, the scratch of the captured substeps, the
+    randomized model fields, :func:`~locomimic.sim.memory.sim_bytes_per_world`) and the env's own buffers
+    (:data:`ENV_COPIES_OF_STATE`). Allocates nothing that grows with ``num_envs``."""
+    m = scene.mj_model
+    fields = list(cfg.sim.extra_model_fields)
+    for term in (t for t in cfg.events.values() if t is not None):
+        fields += list(getattr(term.func, "model_fields", ()))
+        if isinstance(term.params.get("field"), str):  # mdp.randomize_field
+            fields.append(term.params["field"])
+    sim = sim_bytes_per_world(m, scene.mj_data, cfg.sim, cfg.decimation, fields)
+    state = m.nq + m.nv + m.nu + 13 * m.nbody + m.nsensordata
+    return sim + 4 * ENV_COPIES_OF_STATE * int(state)
+
+
 class ManagerBasedRlEnv:
     def __init__(self, cfg: ManagerBasedRlEnvCfg, device: str | torch.device = "cpu"):
         self.cfg = cfg
-        if cfg.scene.num_envs < 1:
-            raise ValueError(f"scene.num_envs must be >= 1, got {cfg.scene.num_envs}")
-        if cfg.decimation < 1:
-            raise ValueError(f"decimation must be >= 1, got {cfg.decimation}")
+        check_env_cfg(cfg)  # before anything is built: a bad value fails here, naming its key
         torch.manual_seed(cfg.seed)
         self.scene = Scene(cfg.scene)
+        self.bytes_per_world = estimate_bytes_per_world(cfg, self.scene)
+        """The estimate of the device memory a world takes (sim and env buffers), checked before allocating."""
+        check_fits(cfg.scene.num_envs, self.bytes_per_world, device)
         self.sim = Simulation(self.scene.mj_model, cfg.scene.num_envs, device, cfg.sim, self.scene.mj_data)
         self.device = self.sim.device
         self.num_envs = cfg.scene.num_envs
