@@ -49,6 +49,9 @@ class AgentSpec:
     config: Callable[[], dict]
     """A fresh copy of the default config: the Hydra ``agent=NAME`` entry, every key an ``agent.*`` override."""
     description: str = ""
+    check: Callable[[dict, int], None] | None = None
+    """``check(cfg, num_envs)`` raises a :class:`~locomimic.utils.config.ConfigError` for a bad value of ``cfg``;
+    the commands call it before any env is built (``make_runner`` checks again, for the Python API)."""
 
 
 @dataclass(frozen=True)
@@ -108,13 +111,14 @@ def register_task(
 
 
 def register_agent(name: str, make_runner: Callable[..., Any], config: dict | Callable[[], dict],
-                   description: str = "") -> None:
+                   description: str = "", check: Callable[[dict, int], None] | None = None) -> None:
     """Register an agent under ``name`` (``agent=NAME`` on the command line); re-registering replaces it.
 
-    ``config`` is the default config, a dict or a factory of one; see :class:`AgentSpec` for ``make_runner``.
+    ``config`` is the default config, a dict or a factory of one; see :class:`AgentSpec` for ``make_runner``
+    and ``check``.
     """
     factory = config if callable(config) else (lambda: copy.deepcopy(config))
-    _AGENTS[name] = AgentSpec(name, make_runner, factory, description)
+    _AGENTS[name] = AgentSpec(name, make_runner, factory, description, check)
 
 
 def register_pipeline(name: str, task: str, run: Callable[[Any, Path, bool], dict] | str,

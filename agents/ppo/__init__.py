@@ -29,7 +29,8 @@ def make_runner(env, cfg: dict, log_dir=None, device: str = "cpu", logger_backen
     return PpoRunner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
 
-register_agent("ppo", make_runner, ppo_config, description="rsl-rl's PPO (OnPolicyRunner), on-policy")
+register_agent("ppo", make_runner, ppo_config, description="rsl-rl's PPO (OnPolicyRunner), on-policy",
+               check=check_ppo_config)
 
 __all__ = ["PpoRunner", "make_runner", "ppo_config"]
 

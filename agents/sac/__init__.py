@@ -40,9 +40,15 @@ def make_runner(
     return SacRunner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
 
-register_agent("sac", make_runner, lambda: SacCfg().to_dict(), description="SAC, twin critics (SacCfg)")
+def check_sac_config(cfg: dict, num_envs: int) -> None:
+    """Every value of a SAC / MeanSAC config (:meth:`SacCfg.from_dict` checks them), before an env exists."""
+    SacCfg.from_dict(dict(cfg))
+
+
+register_agent("sac", make_runner, lambda: SacCfg().to_dict(), description="SAC, twin critics (SacCfg)",
+               check=check_sac_config)
 register_agent("meansac", make_runner, lambda: mean_sac_cfg().to_dict(),
-               description="MeanSAC: LayerNorm critics, mean of the two Q values (mean_sac_cfg)")
+               description="MeanSAC: LayerNorm critics, mean of the two Q values (mean_sac_cfg)", check=check_sac_config)
 
 __all__ = ["SacCfg", "SacRunner", "make_runner", "mean_sac_cfg"]
 

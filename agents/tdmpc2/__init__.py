@@ -34,8 +34,13 @@ def make_runner(
     return TdMpc2Runner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
 
+def check_tdmpc2_config(cfg: dict, num_envs: int) -> None:
+    """Every value of a TD-MPC2 config (:meth:`TdMpc2Cfg.from_dict` checks them), before an env exists."""
+    TdMpc2Cfg.from_dict(dict(cfg))
+
+
 register_agent("tdmpc2", make_runner, lambda: TdMpc2Cfg().to_dict(),
-               description="TD-MPC2: latent world model planned with batched MPPI (TdMpc2Cfg)")
+               description="TD-MPC2: latent world model planned with batched MPPI (TdMpc2Cfg)", check=check_tdmpc2_config)
 
 __all__ = ["TdMpc2Cfg", "TdMpc2Runner", "make_runner"]
 

@@ -14,7 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from locomimic.cli.overrides import apply_env_overrides, flatten, parse_cli_overrides
 from locomimic.cli.settings import PER_INVOCATION, TASK_DEFAULT_ENV, int_setting
-from locomimic.registry import agent_config, get_task
+from locomimic.registry import agent_config, get_agent, get_task
 from locomimic.utils.config import ConfigError
 
 
@@ -65,6 +65,19 @@ def resolve_run_config(cfg: DictConfig, cli_overrides: list[str], agent_choice: 
     resolved["agent_choice"] = choice
     resolved["env_overrides"] = {k: v for k, v in env_over.items() if v is not None or k not in TASK_DEFAULT_ENV}
     return resolved, env_cfg
+
+
+def check_agent_config(agent: str, cfg: dict, num_envs: int) -> None:
+    """The registered agent's own check of ``cfg`` (:attr:`AgentSpec.check`), as a config error naming ``agent.*``."""
+    check = get_agent(agent).check
+    if check is None:
+        return
+    try:
+        check(cfg, num_envs)
+    except ConfigError:
+        raise
+    except (KeyError, TypeError, ValueError) as e:  # a check that raises its own kind of error
+        raise ConfigError(f"agent config ({agent}): {e.args[0] if e.args else e}") from None
 
 
 def changed_settings(before: dict, after: dict) -> list[str]:

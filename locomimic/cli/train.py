@@ -27,7 +27,7 @@ def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str) -> Path 
     ``torchrun`` every process trains its own env on ``cuda:LOCAL_RANK`` (or the CPU, over gloo) with
     seed ``seed + rank``; only rank 0 writes the run folder, logs, checkpoints and exports.
     """
-    from locomimic.cli.run_config import resolve_run_config
+    from locomimic.cli.run_config import check_agent_config, resolve_run_config
     from locomimic.cli.run_folders import check_runs_root, read_run_config, resume_target
     from locomimic.cli.settings import check_device_name, int_setting, resolve_device
     from locomimic.utils.config import ConfigError, writable_folder
@@ -52,6 +52,7 @@ def train(cfg: DictConfig, cli_overrides: list[str], agent_choice: str) -> Path 
         check_runs_root(cfg.runs_root)
     base = read_run_config(resume[0]) if resume else None
     resolved, env_cfg = resolve_run_config(cfg, cli_overrides, agent_choice, base)
+    check_agent_config(resolved["agent_choice"], resolved["agent"], env_cfg.scene.num_envs)
     from locomimic.rl import distributed  # torch: after every check of the command line
 
     try:

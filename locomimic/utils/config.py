@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import re
 import sys
 import tempfile
 from pathlib import Path
@@ -89,17 +88,6 @@ class DictConfigMixin:
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
-
-    def _check(self, rules: dict[str, bool]) -> None:
-        """Raise naming every rule that fails (``{"1 <= num_elites <= num_samples": ok}``) with its fields' values."""
-        fields = {f.name for f in dataclasses.fields(self)}
-        failed = []
-        for rule, ok in rules.items():
-            if not ok:
-                names = [n for n in dict.fromkeys(re.findall(r"[A-Za-z_]\w*", rule)) if n in fields]
-                failed.append(f"{rule} (got {', '.join(f'{n}={getattr(self, n)!r}' for n in names)})")
-        if failed:
-            raise ValueError(f"{type(self).__name__}: invalid values, expected {'; '.join(failed)}")
 
 
 def writable_file(path: str | Path, field: str, shown: str | Path | None = None) -> Path:
