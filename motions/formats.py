@@ -15,12 +15,15 @@ exactly as training does, without torch.
 
 from __future__ import annotations
 
+import functools
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
+import mujoco
 import numpy as np
 
 from locomimic.deploy.motion_file import (  # noqa: F401  (re-exported: the training side's names)
@@ -104,18 +107,21 @@ def save_npz(clip: MotionClip, path: str | Path) -> Path:
 
 
 def load_npz(path: str | Path, joint_names: Sequence[str] | None = None, body_names: Sequence[str] | None = None,
-             quat_order: str = "auto", check_kinematics: bool = True) -> MotionClip:
+             quat_order: str = "auto", check_kinematics: bool = True,
+             robot: Callable[[], tuple[mujoco.MjModel, str]] | None = None) -> MotionClip:
     """Read, validate and check a motion NPZ; optionally select/reorder joints and bodies by name.
 
     The file's layout is detected and its forward kinematics checked on every frame (see
     :mod:`locomimic.motions.layout`); ``quat_order`` (``auto``, ``wxyz``, ``xyzw``) says how its
     quaternions are stored when the file does not. A requested name the file lacks fails. A file
     without names is accepted with a warning when the requested count matches its arrays (the order
-    is then trusted; checked where the counts are the G1's).
+    is then trusted; checked where the counts are the G1's). ``robot`` gives ``(model, name)`` of the
+    robot being trained, which checks a file whose joint names are neither the G1's nor MyoFullBody's.
     """
     from locomimic.motions.layout import training_model
 
-    read = read_motion_file(path, training_model, joint_names, body_names, quat_order, check_kinematics)
+    robot_for = training_model if robot is None else functools.partial(training_model, robot=robot)
+    read = read_motion_file(path, robot_for, joint_names, body_names, quat_order, check_kinematics)
     return MotionClip(fps=read.fps, joint_names=read.joint_names, body_names=read.body_names, layout=read.layout,
                       **read.arrays)
 

@@ -1,15 +1,18 @@
-"""Which robot checks a motion file in training: the G1, or MyoFullBody for a file with its joint names.
+"""Which robot checks a motion file in training: the G1, MyoFullBody, or the robot being trained.
 
 The layouts (``named``, ``unnamed``, ``qpos``), the quaternion order and the forward-kinematics check are
 read by :mod:`locomimic.deploy.motion_layout`, core code that deployment shares (it checks a clip against
 the policy's own MJCF); this module picks the model by the file's ``joint_names`` and re-exports the rest.
 The robot is the G1, unless the file's ``joint_names`` hold every joint of another known model
-(:data:`KINEMATIC_MODELS`: MyoFullBody's two variants), which is then checked instead.
+(:data:`KINEMATIC_MODELS`: MyoFullBody's two variants), which is then checked instead. A file whose
+names are of neither is checked against the robot the caller trains (``robot``: the motion command's
+entity, e.g. a robot of a third-party package, docs/robots.md), when the caller names one.
 """
 
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -44,9 +47,9 @@ def kinematic_model(name: str = MODEL_NAME) -> mujoco.MjModel:
     return myofullbody.myofullbody_model(KINEMATIC_MODELS[name])
 
 
-def _kinematic_model_for(joint_names) -> str:
-    """The model a file's ``joint_names`` are for: the first of :data:`KINEMATIC_MODELS` whose joints the
-    file all has, else the G1 (also for a file without names, as before other models were known)."""
+def _known_model_for(joint_names) -> str | None:
+    """The known model a file's ``joint_names`` are for: the G1 or the first of :data:`KINEMATIC_MODELS`
+    whose joints the file all has; the G1 for a file without names; None for names of no known model."""
     if joint_names is None or np.asarray(joint_names).ndim != 1:
         return MODEL_NAME
     names = set(np.asarray(joint_names).tolist())
@@ -59,12 +62,23 @@ def _kinematic_model_for(joint_names) -> str:
     for name, variant in KINEMATIC_MODELS.items():
         if set(myofullbody.joint_names(variant)) <= names:
             return name
-    return MODEL_NAME
+    return None
 
 
-def training_model(arrays: dict[str, np.ndarray]) -> tuple[mujoco.MjModel, str]:
-    """(model, name) that checks a file in training, chosen by its ``joint_names``."""
-    name = _kinematic_model_for(arrays.get("joint_names"))
+def _kinematic_model_for(joint_names) -> str:
+    """The model a file's ``joint_names`` are for among the known ones, else the G1 (also for a file
+    without names, as before other models were known)."""
+    return _known_model_for(joint_names) or MODEL_NAME
+
+
+def training_model(arrays: dict[str, np.ndarray],
+                   robot: Callable[[], tuple[mujoco.MjModel, str]] | None = None) -> tuple[mujoco.MjModel, str]:
+    """(model, name) that checks a file in training, chosen by its ``joint_names``: a known model, else
+    ``robot()`` (the robot being trained) when given, else the G1."""
+    name = _known_model_for(arrays.get("joint_names"))
+    if name is None and robot is not None:
+        return robot()
+    name = name or MODEL_NAME
     return kinematic_model(name), name
 
 

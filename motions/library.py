@@ -7,9 +7,11 @@ ops (no Python loop over envs, no host sync), so they run inside a captured step
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import NamedTuple, Sequence
 
+import mujoco
 import torch
 
 from locomimic.motions.formats import MotionClip, MotionFormatError, load_npz
@@ -32,13 +34,14 @@ class MotionLibrary:
 
     ``joint_names`` / ``body_names`` select and order the joints and bodies of every clip (default:
     the first clip's); each clip is remapped by name, so files with other orders mix freely.
-    ``weights`` (one per clip, default uniform) drive :meth:`sample_clips`. ``quat_order`` and
-    ``check_kinematics`` go to :func:`load_npz` for the paths.
+    ``weights`` (one per clip, default uniform) drive :meth:`sample_clips`. ``quat_order``,
+    ``check_kinematics`` and ``robot`` (the robot being trained) go to :func:`load_npz` for the paths.
     """
 
     def __init__(self, clips: Sequence[MotionClip | str | Path], device: str | torch.device = "cpu",
                  joint_names: Sequence[str] | None = None, body_names: Sequence[str] | None = None,
-                 weights: Sequence[float] | None = None, quat_order: str = "auto", check_kinematics: bool = True):
+                 weights: Sequence[float] | None = None, quat_order: str = "auto", check_kinematics: bool = True,
+                 robot: Callable[[], tuple[mujoco.MjModel, str]] | None = None):
         if isinstance(clips, (str, Path, MotionClip)):
             clips = [clips]
         if len(clips) == 0:
@@ -48,7 +51,7 @@ class MotionLibrary:
             if isinstance(c, MotionClip):
                 loaded.append(c.select(joint_names, body_names, source=f"clip {i}"))
             else:
-                loaded.append(load_npz(c, joint_names, body_names, quat_order, check_kinematics))
+                loaded.append(load_npz(c, joint_names, body_names, quat_order, check_kinematics, robot))
             if joint_names is None and loaded[0].joint_names:
                 joint_names = loaded[0].joint_names
             if body_names is None and loaded[0].body_names:

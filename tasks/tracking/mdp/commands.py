@@ -18,11 +18,13 @@ the reference height), so body tracking rewards ignore global drift.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 from typing import Literal
 
+import mujoco
 import torch
 
 from locomimic.managers.command_manager import CommandTerm
@@ -76,7 +78,7 @@ class MotionCommand(CommandTerm):
         self.motion_files = _motion_files(cfg, env)
         self.motion = MotionLibrary(
             self.motion_files, self.device, joint_names=self.robot.joint_names, body_names=motion_bodies,
-            quat_order=cfg.quat_order, check_kinematics=cfg.check_kinematics,
+            quat_order=cfg.quat_order, check_kinematics=cfg.check_kinematics, robot=functools.cache(self._robot_model),
         )
         dev = self.device
         idx = lambda xs: torch.tensor(xs, dtype=torch.long, device=dev)  # noqa: E731
@@ -106,6 +108,12 @@ class MotionCommand(CommandTerm):
         keys = (*self.error_units, "sampling_entropy")
         self._metric_table = torch.zeros(n, len(keys), device=dev)
         self.metrics.update({key: self._metric_table[:, k] for k, key in enumerate(keys)})  # views of one table
+
+    def _robot_model(self) -> tuple[mujoco.MjModel, str]:
+        """The tracking robot alone, compiled, and its model name: it checks a clip whose joint names are
+        neither the G1's nor MyoFullBody's (a robot of a third-party package)."""
+        spec = self.robot.cfg.spec_fn()
+        return spec.compile(), spec.modelname or self.cfg.entity_name
 
     # ------------------------------------------------------------------ the command and the reference
     @property
@@ -344,7 +352,8 @@ class MotionCommandCfg(CommandTermCfg):
     quat_order: Literal["auto", "wxyz", "xyzw"] = "auto"
     """How the files store quaternions when they do not say (``auto``: found by the kinematic check)."""
     check_kinematics: bool = True
-    """Check on load that the G1's forward kinematics of each file's joints reproduces its bodies."""
+    """Check on load that forward kinematics of each file's joints reproduces its bodies: the G1's or
+    MyoFullBody's for a file with their joint names, else this command's robot's."""
     anchor_body_name: str = "torso_link"
     """The anchor body: the reference is aligned to the robot at this body's pose."""
     body_names: tuple[str, ...] = TRACKED_BODY_NAMES
