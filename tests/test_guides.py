@@ -1,5 +1,6 @@
 """The guides run as written: docs/robots.md's package (a second humanoid, from its MJCF to a deployed
-tracking policy) is built from its code blocks, installed, trained two iterations and exported."""
+tracking policy) and the third-party agent at the end of docs/agents.md are built from their code
+blocks, installed, trained two iterations and exported."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from locomimic import registry
 from test_docs import REPO, code_blocks, ok, runs_of, shell
 
 ROBOTS = REPO / "docs" / "robots.md"
+AGENTS = REPO / "docs" / "agents.md"
 DEPLOY = REPO / "docs" / "deploy.md"
 
 
@@ -232,3 +234,55 @@ def test_robots_guide_installs_makes_its_clip_trains_exports_and_deploys(biped, 
                                                                      "params": {"site_name": "imu"}}
     assert float(meta["step_dt"]) == 0.02
 
+
+# ---------------------------------------------------------------------- docs/agents.md: the worked example
+AGENT_SECTION = "A worked example: augmented random search from a package"
+
+
+def test_agents_example_is_a_whole_package():
+    files = package_files(AGENTS, "my-agents", AGENT_SECTION)
+    assert set(files) == {"pyproject.toml", "my_agents/__init__.py"}
+    assert files == package_files(AGENTS, "my-agents")  # no block of the package outside its section
+    compile(files["my_agents/__init__.py"], "my_agents/__init__.py", "exec")
+    assert '[project.entry-points."locomimic.agents"]' in files["pyproject.toml"]
+    for name in ("training_iterations", "MetricLogger", "save_checkpoint", "load_checkpoint", ".resume(",
+                 "export_policy", "def collect", "def update", "def act", "def learn"):
+        assert name in files["my_agents/__init__.py"], name
+
+
+@pytest.mark.slow
+def test_agents_example_trains_resumes_exports_and_deploys(tmp_path):
+    """The section's package and commands as written (pip offline): 2 iterations on Cartpole through
+    ``python -m locomimic.cli.train agent=ars``, 2 more resumed, the export, sim2sim."""
+    import onnxruntime as ort
+    import torch
+    import yaml
+
+    write_package(tmp_path, "my-agents", package_files(AGENTS, "my-agents", AGENT_SECTION))
+    script = offline(bash_block(AGENTS, AGENT_SECTION), "my-agents")
+    assert not installed("my-agents", tmp_path), "my-agents is installed already: pip uninstall my-agents first"
+    try:
+        out = run_script(script, tmp_path)
+    finally:
+        if installed("my-agents", tmp_path):
+            shell("pip uninstall -y my-agents", tmp_path)
+    (run,) = runs_of(tmp_path / "runs")
+    assert run.parent == tmp_path / "runs" / "Cartpole" / "ars"
+    assert "resumed from" in out and "episode" in out  # the resume, and sim2sim's report
+    resolved = yaml.safe_load((run / "config.yaml").read_text())
+    assert resolved["agent"] == {"num_steps": None, "step_size": 0.05, "noise_std": 0.1, "top_fraction": 0.5,
+                                 "normalize_obs": False, "log_interval": 1, "save_interval": 50}
+    assert sorted(p.name for p in run.glob("model_*.pt")) == ["model_2.pt", "model_4.pt"]
+    rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+    assert [r["iteration"] for r in rows] == [1, 2, 3, 4]
+    assert rows[2]["time_s"] > rows[1]["time_s"]  # the resumed run's clock goes on from the checkpoint's
+    assert all(r["episode/count"] == 64 and r["perf/steps_per_s"] > 0 for r in rows)  # one episode per world
+
+    state = torch.load(run / "model_4.pt", weights_only=False)
+    assert state["iteration"] == 4 and state["signature"]["agent"] == "ars"
+    weight = state["policy"]["1.weight"].numpy()  # [1, 4]: the linear policy, no normaliser
+    obs = np.random.default_rng(0).normal(size=(16, weight.shape[1])).astype(np.float32)
+    session = ort.InferenceSession(str(run / "policy.onnx"), providers=["CPUExecutionProvider"])
+    (actions,) = session.run(["actions"], {"obs": obs})
+    np.testing.assert_allclose(actions, obs @ weight.T, atol=1e-6)  # the export is the last checkpoint's policy
+    assert session.get_modelmeta().custom_metadata_map["joint_names"] == "slider"  # the env's deployment metadata
