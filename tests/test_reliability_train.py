@@ -173,3 +173,14 @@ def test_signal_during_the_last_save_is_held(tmp_path):
             (tmp_path / "done").write_text("1")
     assert (tmp_path / "done").read_text() == "1"
     assert time.monotonic() - start < 5
+
+
+def test_env_config_with_numpy_numbers_is_written():
+    """A config holding numpy numbers (a robot's gains computed with numpy) still writes env_config.yaml."""
+    import numpy as np
+    import yaml
+
+    from locomimic.utils.config import cfg_to_dict
+
+    text = yaml.safe_dump(cfg_to_dict({"kp": np.float64(40.0), "n": np.int64(3), "on": np.bool_(True), "s": 2.5}))
+    assert yaml.safe_load(text) == {"kp": 40.0, "n": 3, "on": True, "s": 2.5}

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import numbers
 import sys
 import tempfile
 from pathlib import Path
 from typing import Any, Callable
+
+import numpy as np
 
 
 class ConfigError(ValueError):
@@ -70,8 +73,12 @@ def cfg_to_dict(obj: Any) -> Any:
         return [cfg_to_dict(v) for v in obj]
     if callable(obj):
         return f"{getattr(obj, '__module__', '?')}.{getattr(obj, '__qualname__', repr(obj))}"
-    if isinstance(obj, (int, float, str, bool)) or obj is None:
+    if isinstance(obj, str) or obj is None:
         return obj
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (numbers.Integral, numbers.Real)):  # numpy scalars as Python numbers: YAML writes no np.float64
+        return int(obj) if isinstance(obj, numbers.Integral) else float(obj)
     return repr(obj)
 
 

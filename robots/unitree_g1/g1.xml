@@ -7,8 +7,9 @@
   rotor armature from robots/unitree_g1/__init__.py.
 
   Contact bits: the terrain uses contype=1 conaffinity=1. Robot collision geoms use contype=2
-  conaffinity=3, so they touch the terrain and each other; setting a robot geom's conaffinity to 1
-  keeps terrain contact and drops its self contacts. Parent-child pairs never collide in MuJoCo;
+  conaffinity=3, so they touch the terrain and each other; setting a robot geom to contype=0
+  conaffinity=1 keeps its terrain contact and drops its self contacts (MuJoCo pairs two geoms when
+  either's contype shares a bit with the other's conaffinity). Parent-child pairs never collide in MuJoCo;
   the <contact> excludes below remove the other pairs that touch in normal motion.
 
   Joint order (= actuator order): left leg 6, right leg 6, waist 3, left arm 7, right arm 7.
