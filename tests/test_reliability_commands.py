@@ -112,3 +112,15 @@ def test_bench_checks_its_json_path_first(tmp_path, capsys):
         bench.main(["sim", "--task", "Cartpole", "--num-envs", "2", "--device", "cpu", "--torch-threads", "none"])
     assert e.value.code == 2
     assert "--torch-threads='none': expected auto, all or a positive number of threads" in capsys.readouterr().err
+
+
+def test_a_crash_exits_1_a_bad_command_line_2(tmp_path, monkeypatch, capsys):
+    """Scripts tell a refused input (2) from a crash of a command that started (1, Hydra's)."""
+    from locomimic.cli import train as train_cli
+
+    def crash(*args, **kwargs):
+        raise RuntimeError("a bug in the command")
+
+    monkeypatch.setattr(train_cli, "train", crash)
+    assert run_command(train_cli, [f"runs_root={tmp_path}"], monkeypatch) == 1
+    assert run_command(train_cli, ["itertions=3", f"runs_root={tmp_path}"], monkeypatch) == 2

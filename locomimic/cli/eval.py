@@ -162,6 +162,9 @@ def format_report(result: dict[str, Any]) -> str:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="eval", version_base=None)
 def _main(cfg: DictConfig) -> None:
+    from locomimic.utils.config import command_started
+
+    command_started()  # Hydra accepted the command line: a crash from here on exits 1, not 2
     from locomimic.cli.run_folders import read_run_config, run_dir_arg
     from locomimic.cli.runners import load_run
     from locomimic.cli.settings import int_setting

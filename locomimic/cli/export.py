@@ -13,6 +13,9 @@ from locomimic.conf import CONF_DIR
 
 @hydra.main(config_path=str(CONF_DIR), config_name="export", version_base=None)
 def _main(cfg: DictConfig) -> None:
+    from locomimic.utils.config import command_started
+
+    command_started()  # Hydra accepted the command line: a crash from here on exits 1, not 2
     from locomimic.cli.run_folders import read_run_config, run_dir_arg
     from locomimic.utils.config import ConfigError, report_error, writable_file
     from locomimic.utils.threads import set_torch_threads

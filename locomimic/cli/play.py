@@ -34,6 +34,9 @@ def rollout(env, runner, steps: int, video: str | None = None) -> dict[str, floa
 
 @hydra.main(config_path=str(CONF_DIR), config_name="play", version_base=None)
 def _main(cfg: DictConfig) -> None:
+    from locomimic.utils.config import command_started
+
+    command_started()  # Hydra accepted the command line: a crash from here on exits 1, not 2
     from locomimic.cli import runners
     from locomimic.cli.eval import eval_env_overrides
     from locomimic.cli.run_folders import read_run_config, run_dir_arg

@@ -145,6 +145,9 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str, resume: tuple[
 
 @hydra.main(config_path=str(CONF_DIR), config_name="train", version_base=None)
 def _hydra_main(cfg: DictConfig) -> None:
+    from locomimic.utils.config import command_started
+
+    command_started()  # Hydra accepted the command line: a crash from here on exits 1, not 2
     from locomimic.utils.config import ConfigError, report_error
 
     hc = HydraConfig.get()

@@ -23,20 +23,30 @@ def report_error(prog: str, error: Exception) -> int:
     return 2
 
 
+_started: list[bool] = []
+"""Set by :func:`command_started` once a command's body runs (Hydra has accepted its command line)."""
+
+
+def command_started() -> None:
+    """The first line of a ``@hydra.main`` command body: a crash after it keeps Hydra's exit status 1."""
+    _started.append(True)
+
+
 def run_hydra_command(hydra_main: Callable[[], None]) -> None:
     """Call a ``@hydra.main`` entry point so that a command line Hydra itself refuses (an unknown key, an
     override it cannot parse, a missing config group) exits 2 like the commands' own config errors.
 
-    Hydra reports those before the command starts and exits 1; a command that started and crashed keeps
-    Hydra's 1 (its configuration is set by then, so the two are told apart).
+    Hydra reports those before the command starts and exits 1; a command that started (its body called
+    :func:`command_started`) and crashed keeps Hydra's 1, so a crash is never mistaken for a bad input.
     """
     from hydra.core.hydra_config import HydraConfig
 
     HydraConfig.instance().cfg = None  # set again once the command starts (cleared for a second call in-process)
+    _started.clear()
     try:
         hydra_main()
     except SystemExit as e:
-        if e.code == 1 and not HydraConfig.initialized():
+        if e.code == 1 and not _started:
             raise SystemExit(2) from None
         raise
 
