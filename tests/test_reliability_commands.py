@@ -124,3 +124,15 @@ def test_a_crash_exits_1_a_bad_command_line_2(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(train_cli, "train", crash)
     assert run_command(train_cli, [f"runs_root={tmp_path}"], monkeypatch) == 1
     assert run_command(train_cli, ["itertions=3", f"runs_root={tmp_path}"], monkeypatch) == 2
+
+
+def test_a_task_config_imports_no_simulator():
+    """A deep ``+env.`` key is checked against the task's config: building every shipped task's config imports
+    torch (its terms) but not warp, mujoco_warp, tensordict or rsl-rl, which only an env needs."""
+    code = ("import sys, locomimic\n"
+            "for name in locomimic.list_tasks():\n"
+            "    locomimic.get_task(name).env_cfg()\n"
+            "print(sorted(m for m in ('warp', 'mujoco_warp', 'tensordict', 'rsl_rl') if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"

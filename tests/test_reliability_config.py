@@ -153,7 +153,7 @@ def test_good_values_still_train(tmp_path, monkeypatch, capsys):
 
 # ---------------------------------------------------------------------- the validator
 def test_every_registered_task_passes_the_checks():
-    from locomimic.envs.manager_based_rl_env import check_env_cfg
+    from locomimic.envs.manager_based_rl_env_cfg import check_env_cfg
 
     for name in list_tasks():
         check_env_cfg(get_task(name).env_cfg())
@@ -174,7 +174,7 @@ def test_the_python_api_gets_the_same_checks():
 
 
 def test_a_subclass_that_changes_a_default_keeps_the_rule():
-    from locomimic.envs.manager_based_rl_env import check_env_cfg
+    from locomimic.envs.manager_based_rl_env_cfg import check_env_cfg
 
     cfg = get_task("Cartpole").env_cfg()  # CartpoleEnvCfg redefines decimation: int = 2
     assert type(cfg).__dataclass_fields__["decimation"].metadata == {}
@@ -184,7 +184,7 @@ def test_a_subclass_that_changes_a_default_keeps_the_rule():
 
 
 def test_an_episode_shorter_than_one_step_is_refused():
-    from locomimic.envs.manager_based_rl_env import check_env_cfg
+    from locomimic.envs.manager_based_rl_env_cfg import check_env_cfg
 
     cfg = get_task("Cartpole").env_cfg()
     cfg.episode_length_s = 0.01

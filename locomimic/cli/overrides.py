@@ -90,6 +90,6 @@ def apply_env_overrides(env_cfg: Any, overrides: dict[str, Any]) -> Any:
 def _check_values(env_cfg: Any) -> None:
     """Every number of the env config finite and in its range, the episode at least one env step long: what
     the env checks when it is built, here before the run's other checks and any work."""
-    from locomimic.envs.manager_based_rl_env import check_env_cfg
+    from locomimic.envs.manager_based_rl_env_cfg import check_env_cfg
 
     check_env_cfg(env_cfg)

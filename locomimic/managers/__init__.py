@@ -1,28 +1,29 @@
-"""Managers compose an environment from small terms; one file per manager."""
+"""Managers compose an environment from small terms; one file per manager.
 
-from locomimic.managers.action_manager import ActionManager, JointPositionAction, JointPositionActionCfg
-from locomimic.managers.command_manager import CommandManager, CommandTerm
-from locomimic.managers.curriculum_manager import CurriculumManager
-from locomimic.managers.event_manager import EventManager
-from locomimic.managers.manager_term_config import (
-    ActionTermCfg,
-    CommandTermCfg,
-    CurriculumTermCfg,
-    EventTermCfg,
-    GaussianNoiseCfg,
-    ObservationGroupCfg,
-    ObservationTermCfg,
-    RewardTermCfg,
-    TerminationTermCfg,
-    UniformNoiseCfg,
-)
-from locomimic.managers.observation_manager import ObservationManager
-from locomimic.managers.reward_manager import RewardManager
-from locomimic.managers.termination_manager import TerminationManager
+Names are imported from their modules at first use (:mod:`locomimic.utils.lazy`): a task's config
+reaches the term configs without the managers' runtime imports (tensordict).
+"""
 
-__all__ = [
-    "ActionManager", "ActionTermCfg", "CommandManager", "CommandTerm", "CommandTermCfg", "CurriculumManager",
-    "CurriculumTermCfg", "EventManager", "EventTermCfg", "GaussianNoiseCfg", "JointPositionAction",
-    "JointPositionActionCfg", "ObservationGroupCfg", "ObservationManager", "ObservationTermCfg", "RewardManager",
-    "RewardTermCfg", "TerminationManager", "TerminationTermCfg", "UniformNoiseCfg",
-]
+from __future__ import annotations
+
+from locomimic.utils.lazy import lazy_attributes
+
+_HOMES = {
+    "ActionManager": "action_manager",
+    "JointPositionAction": "action_manager",
+    "JointPositionActionCfg": "action_manager",
+    "CommandManager": "command_manager",
+    "CommandTerm": "command_manager",
+    "CurriculumManager": "curriculum_manager",
+    "EventManager": "event_manager",
+    "ObservationManager": "observation_manager",
+    "RewardManager": "reward_manager",
+    "TerminationManager": "termination_manager",
+    **{name: "manager_term_config" for name in (
+        "ActionTermCfg", "CommandTermCfg", "CurriculumTermCfg", "EventTermCfg", "GaussianNoiseCfg",
+        "ObservationGroupCfg", "ObservationTermCfg", "RewardTermCfg", "TerminationTermCfg", "UniformNoiseCfg",
+    )},
+}
+
+__all__ = sorted(_HOMES)
+__getattr__, __dir__ = lazy_attributes(__name__, _HOMES)

@@ -1,5 +1,14 @@
-"""Batched MuJoCo Warp simulation with zero-copy torch views."""
+"""The batched simulation: one mujoco_warp model and data for every world, with torch views.
 
-from locomimic.sim.simulation import Simulation, SimulationCfg
+Names are imported from their modules at first use (:mod:`locomimic.utils.lazy`): a config reaches
+:class:`SimulationCfg` without importing warp.
+"""
 
-__all__ = ["Simulation", "SimulationCfg"]
+from __future__ import annotations
+
+from locomimic.utils.lazy import lazy_attributes
+
+_HOMES = {"Simulation": "simulation", "SimulationCfg": "sim_cfg"}
+
+__all__ = sorted(_HOMES)
+__getattr__, __dir__ = lazy_attributes(__name__, _HOMES)
