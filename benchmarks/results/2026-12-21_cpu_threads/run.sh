@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The torch_threads default (issue 27): PPO iterations of Cartpole, the walker and G1 tracking on the CPU with
 # 1 / 2 / all threads, on this machine as it is and with one busy-loop process per core but one ("loaded").
-#   bash benchmarks/results/2026-12-21_cpu_threads/run.sh LABEL [loaded]
+#   [ROUNDS=2] bash benchmarks/results/2026-12-21_cpu_threads/run.sh LABEL [loaded]
 # writes <LABEL>_<task>_<threads>.json beside this script (locomimic-bench ppo --json).
 set -u
 cd "$(dirname "$0")"
@@ -10,7 +10,7 @@ pids=()
 if [ "$LOAD" = loaded ]; then  # one core kept busy, as another user's job would
   python3 -c "while True: pass" & pids+=($!)
 fi
-for round in 1 2; do
+for round in $(seq "${ROUNDS:-2}"); do
   for threads in 1 2 all; do
     locomimic-bench ppo --task Cartpole --num-envs 64 --repeats 3 --device cpu --torch-threads $threads \
         --json ${LABEL}_cartpole_${threads}_r$round.json > /dev/null 2>&1
