@@ -11,17 +11,22 @@ from dataclasses import dataclass, field
 import mujoco
 
 from locomimic.scene.entity import Entity, EntityCfg, add_pd_actuators, resolve_expr
+from locomimic.terrains.terrain_cfg import TerrainGeneratorCfg
 from locomimic.utils.validation import at_least, non_negative
 
 
 @dataclass(kw_only=True)
 class TerrainCfg:
-    """A ground plane at z = 0 (the geom ``terrain``)."""
+    """A ground plane at z = 0 (the geom ``terrain``), or, with ``generator``, a generated grid of tiles (the
+    height field geom ``terrain`` and boxes ``terrain_box<k>``, :mod:`locomimic.terrains`)."""
 
     friction: tuple[float, float, float] = field(default=(1.0, 0.005, 0.0001), metadata=non_negative())
     """Sliding, torsional and rolling friction of the plane."""
     size: tuple[float, float, float] = field(default=(0.0, 0.0, 0.05), metadata=non_negative())
     """Plane half-sizes; 0 means infinite."""
+    generator: TerrainGeneratorCfg | None = None
+    """Tiles of sub-terrains instead of the plane; each world then stands on a tile (``Scene.terrain_origins``).
+    The generator has its own friction (``generator.friction``)."""
 
 
 @dataclass(kw_only=True)
@@ -77,7 +82,15 @@ class Scene:
         self.cfg = cfg
         self.spec = mujoco.MjSpec()
         self.spec.worldbody.add_light(pos=(0, 0, 3), dir=(0, 0, -1), type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
-        if cfg.terrain is not None:
+        self.terrain = None
+        """The :class:`~locomimic.terrains.generator.TerrainGenerator` of a generated terrain, else None."""
+        self._terrain_origins = None
+        if cfg.terrain is not None and cfg.terrain.generator is not None:
+            from locomimic.terrains.generator import TerrainGenerator
+
+            self.terrain = TerrainGenerator(cfg.terrain.generator)
+            self.terrain.add_to_spec(self.spec)
+        elif cfg.terrain is not None:
             self.spec.worldbody.add_geom(
                 name="terrain",
                 type=mujoco.mjtGeom.mjGEOM_PLANE,
@@ -102,6 +115,21 @@ class Scene:
         if name not in self.entities:
             raise KeyError(f"scene has no entity {name!r} (entities: {list(self.entities)})")
         return self.entities[name]
+
+    def terrain_origins(self, device):
+        """The worlds' tiles and origins (:class:`~locomimic.terrains.origins.TerrainOrigins`), built on first use
+        on ``device``; on a plane (or no ground) every world's origin is 0."""
+        if self._terrain_origins is None:
+            import numpy as np
+
+            from locomimic.terrains.origins import TerrainOrigins
+
+            gen = self.terrain
+            tiles = gen.tile_origins if gen is not None else np.zeros((1, 1, 3))
+            max_level = gen.cfg.max_init_level if gen is not None else 0
+            seed = gen.cfg.seed if gen is not None else 0
+            self._terrain_origins = TerrainOrigins(tiles, self.num_envs, device, max_level, seed)
+        return self._terrain_origins
 
     @property
     def num_envs(self) -> int:

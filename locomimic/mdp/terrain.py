@@ -1,0 +1,120 @@
+"""Terms of generated terrain: the reset onto a world's tile, the terrain-level curriculum, the height scan.
+
+The height scan imports warp when an env builds it (configs import no simulator).
+"""
+
+from __future__ import annotations
+
+import torch
+
+from locomimic.mdp.events import _euler_rotvec, uniform_vec
+from locomimic.scene import SceneEntityCfg
+from locomimic.utils import math as lm
+
+_ROBOT = SceneEntityCfg("robot")
+
+__all__ = ["height_scan", "reset_root_state_on_terrain", "terrain_levels_vel"]
+
+
+def reset_root_state_on_terrain(
+    env,
+    env_mask: torch.Tensor,
+    pose_range: dict[str, tuple[float, float]] | None = None,
+    velocity_range: dict[str, tuple[float, float]] | None = None,
+    entity_cfg: SceneEntityCfg = _ROBOT,
+) -> None:
+    """:func:`reset_root_state_uniform` shifted to the world's origin on its tile (``Scene.terrain_origins``)."""
+    data = env.scene[entity_cfg.name].data
+    n, dev = env.num_envs, env.device
+    origins = env.scene.terrain_origins(dev).env_origins  # [N, 3]
+    pose = uniform_vec(pose_range or {}, ("x", "y", "z", "roll", "pitch", "yaw"), n, dev)
+    vel = uniform_vec(velocity_range or {}, ("x", "y", "z", "roll", "pitch", "yaw"), n, dev)
+    quat = lm.quat_mul(lm.quat_from_rotvec(_euler_rotvec(pose[:, 3:])), data.default_root_quat)
+    data.write_root_state(data.default_root_pos + origins + pose[:, :3], quat, vel[:, :3], vel[:, 3:], env_mask)
+
+
+def terrain_levels_vel(
+    env, env_mask: torch.Tensor, command_name: str = "base_velocity", entity_cfg: SceneEntityCfg = _ROBOT
+) -> torch.Tensor:
+    """Curriculum (on reset, before the worlds move): a world that walked more than half a tile from its origin
+    goes a level up, one that walked less than half of what its command asked over the episode goes down
+    (Isaac Lab's ``terrain_levels_vel``). Returns the mean level."""
+    origins = env.scene.terrain_origins(env.device)
+    walked = (env.scene[entity_cfg.name].data.root_pos_w[:, :2] - origins.env_origins[:, :2]).norm(dim=-1)
+    size = env.scene.terrain.cfg.size[0] if env.scene.terrain is not None else float("inf")
+    asked = env.command_manager.get_command(command_name)[:, :2].norm(dim=-1) * env.max_episode_length_s
+    move_up = walked > size / 2
+    move_down = (walked < 0.5 * asked) & ~move_up
+    origins.update(env_mask, move_up, move_down)
+    return origins.mean_level()
+
+
+def grid_pattern(size: tuple[float, float], resolution: float) -> torch.Tensor:
+    """Ray offsets ``[num_rays, 2]`` of a grid ``size`` [m] wide centred on 0, x varying fastest."""
+    xs = torch.arange(-size[0] / 2, size[0] / 2 + 1e-9, resolution)
+    ys = torch.arange(-size[1] / 2, size[1] / 2 + 1e-9, resolution)
+    gy, gx = torch.meshgrid(ys, xs, indexing="ij")
+    return torch.stack([gx.ravel(), gy.ravel()], dim=-1)
+
+
+class height_scan:
+    """Height of the base above the terrain at a grid of points around it, ``[num_envs, num_rays]``: the
+    base's z minus the z where a downward ray through each point hits a geom of ``geom_groups``, minus ``offset``.
+
+    The grid (``size``, ``resolution``, in metres) turns with the base's yaw only (Isaac Lab's ``attach_yaw_only``);
+    the rays start ``ray_height`` above the base. The G1's geoms are in groups 2 and 3, the terrain's in 0, so the
+    default ``geom_groups=(0,)`` sees the ground only. All rays of all worlds are one ``mujoco_warp.rays`` launch.
+    A ray that hits nothing reads ``max_height``.
+    """
+
+    def __init__(self, cfg, env):
+        import warp as wp
+
+        import mujoco_warp as mjw
+
+        self._wp, self._mjw = wp, mjw
+        p = cfg.params
+        self.offsets = grid_pattern(p.get("size", (1.6, 1.0)), p.get("resolution", 0.1)).to(env.device)
+        n, r = env.num_envs, self.offsets.shape[0]
+        groups = p.get("geom_groups", (0,))
+        vec6f = wp.types.vector(length=6, dtype=wp.float32)  # mujoco_warp's geomgroup type
+        self._groups = vec6f(*[1.0 if g in groups else 0.0 for g in range(6)])
+        dev = env.device
+        self._pnt = torch.zeros(n, r, 3, device=dev)
+        self._vec = torch.tensor([0.0, 0.0, -1.0], device=dev).expand(n, r, 3).contiguous()  # mujoco_warp wants one per ray of each world
+        self._dist = torch.zeros(n, r, device=dev)
+        self._geomid = torch.zeros(n, r, dtype=torch.int32, device=dev)
+        self._normal = torch.zeros(n, r, 3, device=dev)
+        self._exclude = torch.full((r,), -1, dtype=torch.int32, device=dev)
+        self._wp_args = [wp.from_torch(self._pnt, dtype=wp.vec3), wp.from_torch(self._vec, dtype=wp.vec3)]
+        self._wp_out = [
+            wp.from_torch(self._exclude),
+            wp.from_torch(self._dist),
+            wp.from_torch(self._geomid),
+            wp.from_torch(self._normal, dtype=wp.vec3),
+        ]
+
+    def __call__(
+        self,
+        env,
+        size: tuple[float, float] = (1.6, 1.0),
+        resolution: float = 0.1,
+        ray_height: float = 20.0,
+        offset: float = 0.0,
+        max_height: float = 1.0,
+        geom_groups: tuple[int, ...] = (0,),
+        entity_cfg: SceneEntityCfg = _ROBOT,
+    ) -> torch.Tensor:
+        data = env.scene[entity_cfg.name].data
+        pos_w, yaw_q = data.root_pos_w, lm.yaw_quat(data.root_quat_w)  # [N, 3], [N, 4]
+        n, r = self._pnt.shape[:2]
+        xy0 = torch.cat([self.offsets, torch.zeros(r, 1, device=env.device)], dim=-1)  # [R, 3]
+        xy_w = lm.quat_apply(yaw_q.unsqueeze(1).expand(n, r, 4), xy0.expand(n, r, 3))
+        self._pnt.copy_(xy_w + pos_w.unsqueeze(1))
+        self._pnt[..., 2] = pos_w[:, 2:3] + ray_height
+        wp, sim = self._wp, env.sim
+        with wp.ScopedDevice(sim.wp_device):
+            self._mjw.rays(sim.model, sim.wp_data, *self._wp_args, self._groups, True, *self._wp_out)
+        hit_z = self._pnt[..., 2] - self._dist
+        scan = pos_w[:, 2:3] - hit_z - offset
+        return torch.where(self._dist >= 0, scan, torch.full_like(scan, max_height))
