@@ -13,7 +13,7 @@ from locomimic.utils import math as lm
 
 _ROBOT = SceneEntityCfg("robot")
 
-__all__ = ["height_scan", "reset_root_state_on_terrain", "terrain_levels_vel"]
+__all__ = ["TerrainRays", "height_scan", "reset_root_state_on_terrain", "terrain_levels_vel"]
 
 
 def reset_root_state_on_terrain(
@@ -57,42 +57,57 @@ def grid_pattern(size: tuple[float, float], resolution: float) -> torch.Tensor:
     return torch.stack([gx.ravel(), gy.ravel()], dim=-1)
 
 
+class TerrainRays:
+    """Downward rays that see only the geoms of ``geom_groups``: ``ground_z(points_w)`` is the z each ray from
+    ``points_w`` ``[N, R, 3]`` hits (NaN where it hits nothing). One ``mujoco_warp.rays`` launch for all worlds;
+    warp is imported when the first one is built."""
+
+    def __init__(self, env, num_rays: int, geom_groups: tuple[int, ...] = (0,)):
+        import warp as wp
+
+        import mujoco_warp as mjw
+
+        self._wp, self._mjw, self._sim = wp, mjw, env.sim
+        n, dev = env.num_envs, env.device
+        vec6f = wp.types.vector(length=6, dtype=wp.float32)  # mujoco_warp's geomgroup type
+        self._groups = vec6f(*[1.0 if g in geom_groups else 0.0 for g in range(6)])
+        self._pnt = torch.zeros(n, num_rays, 3, device=dev)
+        down = torch.tensor([0.0, 0.0, -1.0], device=dev)
+        self._vec = down.expand(n, num_rays, 3).contiguous()  # mujoco_warp wants one per ray of each world
+        self._dist = torch.zeros(n, num_rays, device=dev)
+        self._geomid = torch.zeros(n, num_rays, dtype=torch.int32, device=dev)
+        self._normal = torch.zeros(n, num_rays, 3, device=dev)
+        exclude = torch.full((num_rays,), -1, dtype=torch.int32, device=dev)
+        self._exclude = exclude
+        self._args = [wp.from_torch(self._pnt, dtype=wp.vec3), wp.from_torch(self._vec, dtype=wp.vec3)]
+        self._out = [
+            wp.from_torch(exclude),
+            wp.from_torch(self._dist),
+            wp.from_torch(self._geomid),
+            wp.from_torch(self._normal, dtype=wp.vec3),
+        ]
+
+    def ground_z(self, points_w: torch.Tensor) -> torch.Tensor:
+        self._pnt.copy_(points_w)
+        with self._wp.ScopedDevice(self._sim.wp_device):
+            self._mjw.rays(self._sim.model, self._sim.wp_data, *self._args, self._groups, True, *self._out)
+        hit = self._pnt[..., 2] - self._dist
+        return torch.where(self._dist >= 0, hit, torch.full_like(hit, float("nan")))
+
+
 class height_scan:
     """Height of the base above the terrain at a grid of points around it, ``[num_envs, num_rays]``: the
     base's z minus the z where a downward ray through each point hits a geom of ``geom_groups``, minus ``offset``.
 
     The grid (``size``, ``resolution``, in metres) turns with the base's yaw only (Isaac Lab's ``attach_yaw_only``);
     the rays start ``ray_height`` above the base. The G1's geoms are in groups 2 and 3, the terrain's in 0, so the
-    default ``geom_groups=(0,)`` sees the ground only. All rays of all worlds are one ``mujoco_warp.rays`` launch.
-    A ray that hits nothing reads ``max_height``.
+    default ``geom_groups=(0,)`` sees the ground only. A ray that hits nothing reads ``max_height``.
     """
 
     def __init__(self, cfg, env):
-        import warp as wp
-
-        import mujoco_warp as mjw
-
-        self._wp, self._mjw = wp, mjw
         p = cfg.params
-        self.offsets = grid_pattern(p.get("size", (1.6, 1.0)), p.get("resolution", 0.1)).to(env.device)
-        n, r = env.num_envs, self.offsets.shape[0]
-        groups = p.get("geom_groups", (0,))
-        vec6f = wp.types.vector(length=6, dtype=wp.float32)  # mujoco_warp's geomgroup type
-        self._groups = vec6f(*[1.0 if g in groups else 0.0 for g in range(6)])
-        dev = env.device
-        self._pnt = torch.zeros(n, r, 3, device=dev)
-        self._vec = torch.tensor([0.0, 0.0, -1.0], device=dev).expand(n, r, 3).contiguous()  # mujoco_warp wants one per ray of each world
-        self._dist = torch.zeros(n, r, device=dev)
-        self._geomid = torch.zeros(n, r, dtype=torch.int32, device=dev)
-        self._normal = torch.zeros(n, r, 3, device=dev)
-        self._exclude = torch.full((r,), -1, dtype=torch.int32, device=dev)
-        self._wp_args = [wp.from_torch(self._pnt, dtype=wp.vec3), wp.from_torch(self._vec, dtype=wp.vec3)]
-        self._wp_out = [
-            wp.from_torch(self._exclude),
-            wp.from_torch(self._dist),
-            wp.from_torch(self._geomid),
-            wp.from_torch(self._normal, dtype=wp.vec3),
-        ]
+        self.offsets = grid_pattern(p.get("size", (1.6, 1.0)), p.get("resolution", 0.1)).to(env.device)  # [R, 2]
+        self.rays = TerrainRays(env, self.offsets.shape[0], p.get("geom_groups", (0,)))
 
     def __call__(
         self,
@@ -107,14 +122,9 @@ class height_scan:
     ) -> torch.Tensor:
         data = env.scene[entity_cfg.name].data
         pos_w, yaw_q = data.root_pos_w, lm.yaw_quat(data.root_quat_w)  # [N, 3], [N, 4]
-        n, r = self._pnt.shape[:2]
+        n, r = env.num_envs, self.offsets.shape[0]
         xy0 = torch.cat([self.offsets, torch.zeros(r, 1, device=env.device)], dim=-1)  # [R, 3]
-        xy_w = lm.quat_apply(yaw_q.unsqueeze(1).expand(n, r, 4), xy0.expand(n, r, 3))
-        self._pnt.copy_(xy_w + pos_w.unsqueeze(1))
-        self._pnt[..., 2] = pos_w[:, 2:3] + ray_height
-        wp, sim = self._wp, env.sim
-        with wp.ScopedDevice(sim.wp_device):
-            self._mjw.rays(sim.model, sim.wp_data, *self._wp_args, self._groups, True, *self._wp_out)
-        hit_z = self._pnt[..., 2] - self._dist
-        scan = pos_w[:, 2:3] - hit_z - offset
-        return torch.where(self._dist >= 0, scan, torch.full_like(scan, max_height))
+        points = lm.quat_apply(yaw_q.unsqueeze(1).expand(n, r, 4), xy0.expand(n, r, 3)) + pos_w.unsqueeze(1)
+        points[..., 2] = pos_w[:, 2:3] + ray_height
+        scan = pos_w[:, 2:3] - self.rays.ground_z(points) - offset
+        return torch.nan_to_num(scan, nan=max_height)
