@@ -1,0 +1,90 @@
+"""The G1 velocity tasks: registered, tracking kernels 1 at perfect tracking, the rough env's observations and
+curriculum, and a 2-iteration PPO run of each task through the train command."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import pytest
+import torch
+import yaml
+from hydra import compose, initialize_config_dir
+
+import locomimic
+from locomimic import mdp
+from locomimic.cli.train import train
+from locomimic.conf import CONF_DIR
+
+TASKS = ["Velocity-Flat-G1", "Velocity-Flat-G1-Play", "Velocity-Rough-G1", "Velocity-Rough-G1-Play"]
+SMALL_TERRAIN = ["+env.scene.terrain.generator.num_rows=2", "+env.scene.terrain.generator.num_cols=3",
+                 "+env.scene.terrain.generator.border_width=2.0", "+env.scene.terrain.generator.max_init_level=1"]
+
+
+def test_tasks_are_registered():
+    assert set(TASKS) <= set(locomimic.list_tasks())
+
+
+def _fake_env(cmd, lin_vel_w, ang_vel_w, yaw):
+    q = torch.tensor([[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]])
+    data = SimpleNamespace(root_quat_w=q, root_lin_vel_w=torch.tensor([lin_vel_w]), root_ang_vel_w=torch.tensor([ang_vel_w]))
+    return SimpleNamespace(
+        scene={"robot": SimpleNamespace(data=data)},
+        command_manager=SimpleNamespace(get_command=lambda name: torch.tensor([cmd])),
+    )
+
+
+def test_tracking_kernels_are_one_when_tracking_is_perfect_and_decay_with_error():
+    # facing +y, walking +y at 1 m/s is the command's forward 1 m/s
+    perfect = _fake_env([1.0, 0.0, 0.5], [0.0, 1.0, 0.0], [0.0, 0.0, 0.5], yaw=math.pi / 2)
+    assert mdp.track_lin_vel_xy_exp(perfect, std=0.5).item() == pytest.approx(1.0)
+    assert mdp.track_ang_vel_z_exp(perfect, std=0.5).item() == pytest.approx(1.0)
+    off = _fake_env([1.0, 0.0, 0.5], [0.5, 1.0, 0.0], [0.0, 0.0, 0.0], yaw=math.pi / 2)
+    assert mdp.track_lin_vel_xy_exp(off, std=0.5).item() == pytest.approx(math.exp(-0.25 / 0.25))
+    assert mdp.track_ang_vel_z_exp(off, std=0.5).item() == pytest.approx(math.exp(-0.25 / 0.25))
+
+
+def _train(tmp_path, task, extra=()):
+    args = [f"runs_root={tmp_path}", "device=cpu", "logger=none", f"task={task}", "env.num_envs=4",
+            "agent.num_steps_per_env=4", "iterations=2", "env.episode_length_s=0.2", *extra]
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
+        cfg = compose(config_name="train", overrides=args)
+    return train(cfg, args, "ppo")
+
+
+def test_two_ppo_iterations_of_the_flat_task(tmp_path):
+    run = _train(tmp_path, "Velocity-Flat-G1")
+    agent = yaml.safe_load((run / "config.yaml").read_text())["agent"]
+    assert agent["actor"]["hidden_dims"] == [256, 128, 128] and agent["algorithm"]["entropy_coef"] == 0.01
+    assert (run / "model_2.pt").is_file()
+
+
+def test_two_ppo_iterations_of_the_rough_task(tmp_path):
+    run = _train(tmp_path, "Velocity-Rough-G1", SMALL_TERRAIN)
+    agent = yaml.safe_load((run / "config.yaml").read_text())["agent"]
+    assert agent["actor"]["hidden_dims"] == [512, 256, 128]
+    assert (run / "model_2.pt").is_file()
+
+
+def test_rough_env_scans_the_terrain_and_logs_the_mean_level():
+    from locomimic.envs import ManagerBasedRlEnv
+    from locomimic.tasks.velocity.velocity_env_cfg import VelocityRoughEnvCfg
+
+    cfg = VelocityRoughEnvCfg(episode_length_s=0.1)
+    cfg.scene.num_envs = 4
+    gen = cfg.scene.terrain.generator
+    gen.num_rows, gen.num_cols, gen.border_width, gen.max_init_level = 2, 3, 2.0, 1
+    env = ManagerBasedRlEnv(cfg, "cpu")
+    obs, _ = env.reset()
+    assert env.observation_manager.term_dims["critic"]["height_scan"] == 17 * 11
+    assert list(env.observation_manager.term_dims["critic"])[-1] == "height_scan"
+    origins = env.scene.terrain_origins(env.device)
+    scan = obs["critic"][:, -187:]
+    base_over_origin = env.scene["robot"].data.root_pos_w[:, 2] - origins.env_origins[:, 2]
+    # the reset puts the base 0.76 m over its tile's centre; the scan's centre ray reads that height
+    torch.testing.assert_close(scan[:, 187 // 2], base_over_origin, atol=1e-3, rtol=0)
+    logged = {}
+    for _ in range(6):  # past the 0.1 s episode: the curriculum runs and logs
+        _, _, _, _, extras = env.step(torch.zeros(4, 29))
+        logged |= extras["log"]
+    assert "Curriculum/terrain_levels" in logged
