@@ -88,3 +88,28 @@ def test_rough_env_scans_the_terrain_and_logs_the_mean_level():
         _, _, _, _, extras = env.step(torch.zeros(4, 29))
         logged |= extras["log"]
     assert "Curriculum/terrain_levels" in logged
+
+
+def test_feet_air_time_pays_a_long_step_at_landing_and_nothing_while_standing():
+    term = mdp.feet_air_time.__new__(mdp.feet_air_time)
+    term._sites = [0, 1]
+    term.rays = SimpleNamespace(ground_z=lambda points: torch.zeros(points.shape[:2]))  # flat ground at z = 0
+    term.air_time = torch.zeros(2, 2)
+    term.in_contact = torch.ones(2, 2, dtype=torch.bool)
+    feet = torch.zeros(2, 2, 3)
+    cmd = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])  # world 1 is told to stand
+    env = SimpleNamespace(
+        device=torch.device("cpu"), step_dt=0.02,
+        scene={"robot": SimpleNamespace(data=SimpleNamespace(site_pos_w=feet))},
+        command_manager=SimpleNamespace(get_command=lambda name: cmd),
+    )
+    paid = []
+    for k in range(30):  # the left foot 10 cm up for 25 steps (0.5 s), then down
+        feet[:, 0, 2] = 0.1 if k < 25 else 0.0
+        paid.append(term(env, site_names=("l", "r"), threshold=0.4))
+    paid = torch.stack(paid)  # [steps, worlds]
+    assert paid[25, 0].item() == pytest.approx(0.5 - 0.4)  # min(0.5 s, 0.5) - 0.4 at the landing
+    assert paid[:25].abs().sum() == 0 and paid[26:].abs().sum() == 0
+    assert paid[:, 1].abs().sum() == 0  # standing: nothing
+    term.reset(torch.tensor([True, False]))
+    assert term.air_time[0].sum() == 0
