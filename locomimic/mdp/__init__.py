@@ -6,3 +6,4 @@ from locomimic.mdp.rewards import *  # noqa: F401,F403
 from locomimic.mdp.terminations import *  # noqa: F401,F403
 from locomimic.mdp.terrain import *  # noqa: F401,F403
 from locomimic.mdp.locomotion import *  # noqa: F401,F403
+from locomimic.mdp.contacts import *  # noqa: F401,F403

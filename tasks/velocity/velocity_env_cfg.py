@@ -98,6 +98,7 @@ def g1_spec_with_sole_priority() -> mujoco.MjSpec:
 
 VELOCITY_G1_CFG = dataclasses.replace(G1_ENTITY_CFG, spec_fn=g1_spec_with_sole_priority)
 
+UNDESIRED_CONTACT_BODIES = (r".*_hip_.*_link", r".*_knee_link")
 _HIPS = SceneEntityCfg("robot", joint_names=(r".*_hip_yaw_joint", r".*_hip_roll_joint"))
 _ARMS = SceneEntityCfg("robot", joint_names=(r".*_shoulder_.*", r".*_elbow_joint", r".*_wrist_.*"))
 _WAIST = SceneEntityCfg("robot", joint_names=(r"waist_.*",))
@@ -148,16 +149,24 @@ class VelocityFlatEnvCfg(ManagerBasedRlEnvCfg):
             "posture_hips": RewardTermCfg(func=mdp.joint_deviation_l2, weight=-0.1, params={"entity_cfg": _HIPS}),
             "posture_arms": RewardTermCfg(func=mdp.joint_deviation_l2, weight=-0.1, params={"entity_cfg": _ARMS}),
             "posture_waist": RewardTermCfg(func=mdp.joint_deviation_l2, weight=-0.1, params={"entity_cfg": _WAIST}),
+            "undesired_contacts": RewardTermCfg(
+                func=mdp.undesired_contacts, weight=-1.0, params={"body_names": UNDESIRED_CONTACT_BODIES, "threshold": 1.0}
+            ),
         }
     )
-    """Isaac Lab's ``G1Rewards`` (its L1 joint deviations as L2 here); undesired contacts are not built yet."""
+    """Isaac Lab's ``G1Rewards`` (its L1 joint deviations as L2 here), plus its base config's undesired-contact
+    penalty (-1 per body touching with more than 1 N) on the hips, thighs and knees."""
     terminations: dict[str, TerminationTermCfg | None] = field(
         default_factory=lambda: {
             "time_out": TerminationTermCfg(func=mdp.time_out, time_out=True),
             "fell_over": TerminationTermCfg(func=mdp.bad_orientation, params={"limit_angle": math.radians(70.0)}),
+            "base_contact": TerminationTermCfg(
+                func=mdp.illegal_contact, params={"body_names": ("pelvis", "torso_link"), "threshold": 1.0}
+            ),
         }
     )
-    """The time limit and a fall (the base tilted past 70 degrees, mjlab's ``fell_over``)."""
+    """The time limit and a fall: the base tilted past 70 degrees (mjlab's ``fell_over``) or the pelvis or torso
+    touching anything with more than 1 N (Isaac Lab's ``base_contact``)."""
     events: dict[str, EventTermCfg | None] = field(
         default_factory=lambda: {
             "reset_base": EventTermCfg(
