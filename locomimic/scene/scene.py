@@ -109,6 +109,11 @@ class Scene:
         self.entities = {name: Entity(name, ecfg, self.mj_model) for name, ecfg in cfg.entities.items()}
         for entity in self.entities.values():
             entity.write_initial_qpos(self.mj_data.qpos)
+            if self.terrain is not None and entity.is_floating:
+                # on the first tile's surface, not at the world origin (a tile corner, maybe inside a step): the
+                # contacts of this state size the simulation's contact buffers
+                a = entity.root_qpos_adr
+                self.mj_data.qpos[a : a + 3] += self.terrain.tile_origins[0, 0]
         mujoco.mj_forward(self.mj_model, self.mj_data)
 
     def __getitem__(self, name: str):

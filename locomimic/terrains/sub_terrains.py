@@ -77,9 +77,11 @@ def stairs_layout(cfg: PyramidStairsTerrainCfg, difficulty, size) -> tuple[int, 
 def pyramid_stairs(cfg: PyramidStairsTerrainCfg, difficulty, rng, size, hs) -> Tile:
     """Ring ``k`` (0: outermost) has its top at ``sign * (k + 1) * h``, the platform at ``sign * (rings + 1) * h``.
 
-    Up: the height field is 0 and every level is a box standing on it. Down: the height field under the tile
-    is the platform's level (its first row and column stay 0, so the neighbour's cell next to this tile does
-    not slope into the pit; the outer ring covers them) and the rings are boxes standing on it."""
+    Up: the height field is 0 and each level is one square box standing on it, every square inside (and taller
+    than) the one before, so a tile takes ``rings + 1`` boxes. Down: the height field under the tile is the
+    platform's level (its first row and column stay 0, so the neighbour's cell next to this tile does not slope
+    into the pit; the outer ring covers them) and each ring is four boxes standing on it. Fewer geoms matter:
+    every static geom is a broadphase candidate of every robot geom."""
     x, y = _grid(size, hs)
     rings, h, platform_half = stairs_layout(cfg, difficulty, size)
     sign = -1.0 if cfg.inverted else 1.0
@@ -89,14 +91,13 @@ def pyramid_stairs(cfg: PyramidStairsTerrainCfg, difficulty, rng, size, hs) -> T
     heights[:, 0] = 0.0
     boxes = []
     half_x, half_y = size[0] / 2, size[1] / 2
-    for k in range(rings):
+    for k in range(rings + 1):
         outer_x, outer_y = half_x - k * cfg.step_width, half_y - k * cfg.step_width
         top = sign * (k + 1) * h
-        boxes += _ring(outer_x, outer_y, cfg.step_width, floor - BOX_DEPTH, top)
-    if not cfg.inverted:
-        px, py = half_x - rings * cfg.step_width, half_y - rings * cfg.step_width
-        top = (rings + 1) * h
-        boxes.append((np.array([0.0, 0.0, (top - BOX_DEPTH) / 2]), np.array([px, py, (top + BOX_DEPTH) / 2])))
+        if not cfg.inverted:
+            boxes.append((np.array([0.0, 0.0, (top - BOX_DEPTH) / 2]), np.array([outer_x, outer_y, (top + BOX_DEPTH) / 2])))
+        elif k < rings:  # the pit's platform is the height field itself
+            boxes += _ring(outer_x, outer_y, cfg.step_width, floor - BOX_DEPTH, top)
     return Tile(heights, boxes, origin_z=sign * (rings + 1) * h)
 
 
