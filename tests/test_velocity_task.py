@@ -76,10 +76,12 @@ def test_rough_env_scans_the_terrain_and_logs_the_mean_level():
     gen.num_rows, gen.num_cols, gen.border_width, gen.max_init_level = 2, 3, 2.0, 1
     env = ManagerBasedRlEnv(cfg, "cpu")
     obs, _ = env.reset()
-    assert env.observation_manager.term_dims["critic"]["height_scan"] == 17 * 11
-    assert list(env.observation_manager.term_dims["critic"])[-1] == "height_scan"
+    assert env.observation_manager.term_dims["policy"]["height_scan"] == 17 * 11
+    assert list(env.observation_manager.term_dims["policy"])[-1] == "height_scan"
     origins = env.scene.terrain_origins(env.device)
-    scan = obs["critic"][:, -187:]
+    env.eval_mode()  # no observation noise: the scan reads exactly
+    obs, _ = env.reset()
+    scan = obs["policy"][:, -187:]
     base_over_origin = env.scene["robot"].data.root_pos_w[:, 2] - origins.env_origins[:, 2]
     # the reset puts the base 0.76 m over its tile's centre; the scan's centre ray reads that height
     torch.testing.assert_close(scan[:, 187 // 2], base_over_origin, atol=1e-3, rtol=0)

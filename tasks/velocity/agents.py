@@ -13,7 +13,7 @@ from __future__ import annotations
 def _ppo(hidden: list[int]) -> dict:
     return {
         "num_steps_per_env": 24,
-        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "obs_groups": {"actor": ["policy"], "critic": ["policy"]},  # one group, as Isaac Lab's velocity task
         "algorithm": {
             "learning_rate": 1.0e-3,
             "schedule": "adaptive",

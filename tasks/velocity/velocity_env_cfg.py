@@ -1,8 +1,8 @@
 """G1 velocity-command locomotion (Isaac Lab's ``G1RoughEnvCfg`` / mjlab's G1 velocity task as the model).
 
 Observations: ``policy`` = base linear (pelvis IMU) and angular velocity, projected gravity, the velocity command,
-joint positions and velocities, the last action (noisy); ``critic`` the same without noise. The rough task adds a
-1.6 m x 1.0 m height scan at 0.1 m to both. Reward weights follow Isaac Lab's G1 rough config (``G1Rewards``).
+joint positions and velocities, the last action (noisy), read by the actor and the critic (Isaac Lab's velocity
+task has one group too). The rough task adds a 1.6 m x 1.0 m height scan at 0.1 m. Reward weights follow Isaac Lab's G1 rough config (``G1Rewards``).
 """
 
 from __future__ import annotations
@@ -82,10 +82,9 @@ def velocity_observations(height_scan: bool) -> dict[str, ObservationGroupCfg]:
             out["height_scan"] = ObservationTermCfg(func=mdp.height_scan, params=dict(SCAN), noise=n(0.1), clip=(-1.0, 1.0))
         return out
 
-    return {
-        "policy": ObservationGroupCfg(terms=terms(noisy=True), enable_corruption=True),
-        "critic": ObservationGroupCfg(terms=terms(noisy=False)),
-    }
+    # one group, which the critic reads too (Isaac Lab's velocity task): the height scan is the costly term (every
+    # ray tests every terrain geom), so it is cast once a step
+    return {"policy": ObservationGroupCfg(terms=terms(noisy=True), enable_corruption=True)}
 
 
 def g1_spec_with_sole_priority() -> mujoco.MjSpec:
@@ -130,7 +129,7 @@ class VelocityFlatEnvCfg(ManagerBasedRlEnvCfg):
     )
     """Isaac Lab's G1 ranges: forward 0-1 m/s, no sideways, yaw rate +-1 rad/s steered to a heading; 2 % stand."""
     observations: dict[str, ObservationGroupCfg | None] = field(default_factory=lambda: velocity_observations(False))
-    """``policy`` (noisy) and ``critic``."""
+    """``policy`` (noisy), the actor's and the critic's."""
     actions: dict = field(
         default_factory=lambda: {"joint_pos": JointPositionActionCfg(joint_names=(".*",), scale=dict(ACTION_SCALE))}
     )
