@@ -138,3 +138,13 @@ def test_terrain_curriculum_moves_worlds_up_and_down_on_scripted_distances():
     # only the masked worlds move
     mdp.terrain_levels_vel(env, torch.tensor([False, False, False, False]))
     assert origins.levels.tolist() == [2, 0, 1, 0]
+
+
+def test_rays_of_groups_with_moving_geoms_follow_them(env):
+    """Group 3 holds the base's own box (0.1 m half-height): the BVH is refitted, so the scan follows the box."""
+    params = {"size": (0.2, 0.2), "resolution": 0.1, "geom_groups": (3,)}
+    term = mdp.height_scan(ObservationTermCfg(func=mdp.height_scan, params=params), env)
+    centre = env.scene.terrain.tile_center(0, 0)
+    for x_offset, z in ((0.0, 1.0), (0.7, 2.5)):
+        _place(env, [centre[0] + x_offset, centre[1], z])
+        torch.testing.assert_close(term(env, **params), torch.full((env.num_envs, 9), -0.1), atol=1e-4, rtol=0)

@@ -60,7 +60,12 @@ def grid_pattern(size: tuple[float, float], resolution: float) -> torch.Tensor:
 class TerrainRays:
     """Downward rays that see only the geoms of ``geom_groups``: ``ground_z(points_w)`` is the z each ray from
     ``points_w`` ``[N, R, 3]`` hits (NaN where it hits nothing). One ``mujoco_warp.rays`` launch for all worlds;
-    warp is imported when the first one is built."""
+    warp is imported when the first one is built.
+
+    The rays traverse a BVH of those geoms (a ``mujoco_warp`` render context with no camera): a generated terrain
+    has thousands of boxes, and without it every ray tests every geom (80 ms against 1.2 ms for 748 rays over the
+    rough task's 2191 geoms on the CPU). The BVH is refitted before each cast only when a geom of the groups moves
+    (is not on the world body)."""
 
     def __init__(self, env, num_rays: int, geom_groups: tuple[int, ...] = (0,)):
         import warp as wp
@@ -69,6 +74,13 @@ class TerrainRays:
 
         self._wp, self._mjw, self._sim = wp, mjw, env.sim
         n, dev = env.num_envs, env.device
+        mjm = env.scene.mj_model
+        seen = [g for g in range(mjm.ngeom) if int(mjm.geom_group[g]) in geom_groups]
+        self._moving = any(int(mjm.geom_bodyid[g]) != 0 for g in seen)
+        with wp.ScopedDevice(env.sim.wp_device):
+            self._rc = mjw.create_render_context(
+                mjm, nworld=n, cam_active=[], enabled_geom_groups=list(geom_groups), render_rgb=False, render_depth=False
+            )
         vec6f = wp.types.vector(length=6, dtype=wp.float32)  # mujoco_warp's geomgroup type
         self._groups = vec6f(*[1.0 if g in geom_groups else 0.0 for g in range(6)])
         self._pnt = torch.zeros(n, num_rays, 3, device=dev)
@@ -89,8 +101,11 @@ class TerrainRays:
 
     def ground_z(self, points_w: torch.Tensor) -> torch.Tensor:
         self._pnt.copy_(points_w)
-        with self._wp.ScopedDevice(self._sim.wp_device):
-            self._mjw.rays(self._sim.model, self._sim.wp_data, *self._args, self._groups, True, *self._out)
+        sim = self._sim
+        with self._wp.ScopedDevice(sim.wp_device):
+            if self._moving:
+                self._mjw.refit_bvh(sim.model, sim.wp_data, self._rc)
+            self._mjw.rays(sim.model, sim.wp_data, *self._args, self._groups, True, *self._out, rc=self._rc)
         hit = self._pnt[..., 2] - self._dist
         return torch.where(self._dist >= 0, hit, torch.full_like(hit, float("nan")))
 
