@@ -77,10 +77,14 @@ class TerrainRays:
         mjm = env.scene.mj_model
         seen = [g for g in range(mjm.ngeom) if int(mjm.geom_group[g]) in geom_groups]
         self._moving = any(int(mjm.geom_bodyid[g]) != 0 for g in seen)
-        with wp.ScopedDevice(env.sim.wp_device):
-            self._rc = mjw.create_render_context(
-                mjm, nworld=n, cam_active=[], enabled_geom_groups=list(geom_groups), render_rgb=False, render_depth=False
-            )
+        contexts = env.scene.ray_contexts  # one BVH (per world) for all the env's ray terms of these groups
+        key = tuple(sorted(geom_groups))
+        if key not in contexts:
+            with wp.ScopedDevice(env.sim.wp_device):
+                contexts[key] = mjw.create_render_context(
+                    mjm, nworld=n, cam_active=[], enabled_geom_groups=list(key), render_rgb=False, render_depth=False
+                )
+        self._rc = contexts[key]
         vec6f = wp.types.vector(length=6, dtype=wp.float32)  # mujoco_warp's geomgroup type
         self._groups = vec6f(*[1.0 if g in geom_groups else 0.0 for g in range(6)])
         self._pnt = torch.zeros(n, num_rays, 3, device=dev)

@@ -85,6 +85,8 @@ class Scene:
         self.terrain = None
         """The :class:`~locomimic.terrains.generator.TerrainGenerator` of a generated terrain, else None."""
         self._terrain_origins = None
+        self.ray_contexts: dict = {}
+        """``mujoco_warp`` render contexts (the BVHs of ray terms) by geom groups, built by ``mdp.TerrainRays``."""
         if cfg.terrain is not None and cfg.terrain.generator is not None:
             from locomimic.terrains.generator import TerrainGenerator
 
