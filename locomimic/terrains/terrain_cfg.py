@@ -1,8 +1,10 @@
 """Configs of the terrain generator and its sub-terrain types (no simulator imported).
 
 A sub-terrain's parameters that grow with difficulty are ``(easy, hard)`` pairs: a tile of difficulty
-``d`` in [0, 1] takes ``easy + d * (hard - easy)``. The defaults follow Isaac Lab's ``ROUGH_TERRAINS_CFG``
-(and mjlab's port of it): 8 m tiles, 10 levels, 0.1 m grid, 0.05-0.23 m stairs, slopes up to 0.4.
+``d`` in [0, 1] takes ``easy + d * (hard - easy)``. The sizes follow Isaac Lab's ``ROUGH_TERRAINS_CFG``: 8 m
+tiles, 20 m border, 10 levels x 20 columns, 0.1 m grid, stairs 0.05-0.23 m high and 0.3 m deep around a 3 m
+platform, slopes up to 0.4 around a 2 m platform, roughness 0.02-0.10 m. Unlike Isaac Lab, the roughness grows
+with difficulty, and the boxes are scattered rather than a grid (fewer geoms).
 """
 
 from __future__ import annotations
