@@ -4,7 +4,7 @@ The robot is the one the clip's joint names are for (:func:`locomimic.motions.la
 G1, or MyoFullBody (either variant).
 
 The OpenGL backend is :func:`locomimic.utils.gl.gl_backend`'s (EGL or OSMesa, probed when
-``MUJOCO_GL`` is unset).
+``MUJOCO_GL`` is unset), without shadows and multisampling (:func:`locomimic.utils.gl.offscreen_renderer`).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from locomimic.motions.formats import MotionClip, load_npz
-from locomimic.utils.gl import gl_backend
+from locomimic.utils.gl import offscreen_renderer
 
 GHOST_RGBA = (0.35, 0.65, 1.0, 0.35)
 GHOST_PREFIX = "ghost/"
@@ -140,7 +140,6 @@ def render_clip(
     if len(indices) == 0 or indices.min() < 0 or indices.max() >= clip.num_frames:
         raise ValueError(f"render_clip: frames must index the clip's {clip.num_frames} frames, got {indices.tolist()}")
 
-    gl_backend()
     robot = _robot_for(clip)
     model = _render_model(robot, width, height, ghost_clip is not None)
     data = mujoco.MjData(model)
@@ -159,7 +158,7 @@ def render_clip(
     camera.type = mujoco.mjtCamera.mjCAMERA_FREE
     camera.distance, camera.azimuth, camera.elevation = CAMERA_DISTANCE, CAMERA_AZIMUTH, CAMERA_ELEVATION
     images = []
-    with mujoco.Renderer(model, height, width) as renderer:
+    with offscreen_renderer(model, width, height) as renderer:
         for i in indices:
             data.qpos[:] = qpos[i]
             mujoco.mj_kinematics(model, data)

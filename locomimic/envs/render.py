@@ -1,42 +1,116 @@
-"""Offscreen rendering of one world of a batched env (for play videos and debugging), on the
-OpenGL backend of :func:`locomimic.utils.gl.gl_backend`."""
+"""Offscreen rendering of one world of a batched env (play videos, debugging), on the OpenGL backend
+of :func:`locomimic.utils.gl.gl_backend`.
+
+The renderer draws its own model, compiled from a copy of the scene's spec with visuals added: a
+checker texture on every plane without a material (the scene's ``terrain``, so the motion over the
+ground shows) and a sky. The simulated model is never touched: physics runs on the warp copy of
+``env.scene.mj_model``, compiled before the renderer exists, and the render model only receives
+``qpos`` / ``qvel`` to pose its bodies.
+
+Frames are drawn without shadows and multisampling (:func:`locomimic.utils.gl.offscreen_renderer`:
+in software, as on most headless machines, they are most of a frame's cost); the checker shows the
+ground.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from locomimic.utils.config import ConfigError, writable_folder
-from locomimic.utils.gl import gl_backend
+from locomimic.utils.gl import offscreen_renderer
+
+CHECKER_RGB = ((0.52, 0.56, 0.60), (0.32, 0.36, 0.40))
+"""The two tile colours of the floor; one tile is ``CHECKER_TILE_M`` wide."""
+CHECKER_TILE_M = 0.5
+SKY_RGB = ((0.62, 0.74, 0.86), (0.20, 0.24, 0.30))
+"""Top and bottom of the sky's gradient (a scene without a skybox of its own)."""
+VIDEO_PRESET = "superfast"
+"""x264 preset of .mp4 videos: about half the encoding time of the default (medium), files about twice as
+large (0.3 MB for 500 Cartpole frames)."""
+RENDER_PREFIX = "render/"
+"""Names of the textures and materials the renderer adds (they exist only in the render model)."""
+
+
+def render_model(spec: mujoco.MjSpec, width: int, height: int) -> mujoco.MjModel:
+    """The model the renderer draws: a copy of ``spec`` (left as it is) with a checker on each
+    plane that has no material, a gradient sky when there is none, and an offscreen buffer of
+    at least ``width`` x ``height``. Its ``qpos`` / ``qvel`` layout is ``spec``'s."""
+    spec = spec.copy()
+    planes = [g for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_PLANE and not g.material]
+    if planes:
+        spec.add_texture(
+            name=f"{RENDER_PREFIX}checker", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+            width=256, height=256, rgb1=CHECKER_RGB[0], rgb2=CHECKER_RGB[1],
+        )
+        # a checker texture holds 2 x 2 tiles; texuniform repeats it per metre
+        material = spec.add_material(name=f"{RENDER_PREFIX}floor", texrepeat=[0.5 / CHECKER_TILE_M] * 2, texuniform=True)
+        material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = f"{RENDER_PREFIX}checker"
+        for geom in planes:
+            geom.material = f"{RENDER_PREFIX}floor"
+            geom.rgba = (1.0, 1.0, 1.0, 1.0)  # the material's colours as they are
+    if not any(t.type == mujoco.mjtTexture.mjTEXTURE_SKYBOX for t in spec.textures):
+        spec.add_texture(
+            name=f"{RENDER_PREFIX}sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+            width=64, height=64, rgb1=SKY_RGB[0], rgb2=SKY_RGB[1],
+        )
+    spec.visual.global_.offwidth = max(width, spec.visual.global_.offwidth)
+    spec.visual.global_.offheight = max(height, spec.visual.global_.offheight)
+    return spec.compile()
 
 
 class EnvRenderer:
+    """Renders world ``world`` of ``env`` from a camera that follows ``track_body`` (default: the first
+    entity's root), with optional overlay text in the top-left corner."""
+
     def __init__(self, env, width: int = 640, height: int = 480, track_body: str | None = None):
-        gl_backend()
         self.env = env
-        self.model = env.scene.mj_model
+        self.model = render_model(env.scene.spec, width, height)
         self.data = mujoco.MjData(self.model)
-        self.renderer = mujoco.Renderer(self.model, height=height, width=width)
+        self.renderer = offscreen_renderer(self.model, width, height)
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
         robot = next(iter(env.scene.entities.values()))
         self.camera.trackbodyid = robot.root_body_id if track_body is None else self.model.body(track_body).id
         self.camera.distance, self.camera.elevation, self.camera.azimuth = 3.0, -15.0, 90.0
+        self._font = None
 
-    def render(self, world: int = 0) -> np.ndarray:
+    def render(self, world: int = 0, overlay: Sequence[str] = ()) -> np.ndarray:
+        """``[height, width, 3]`` uint8 image of ``world`` now, with the lines of ``overlay`` drawn on it."""
         d = self.env.sim.data
         self.data.qpos[:] = d.qpos[world].detach().cpu().numpy()
         self.data.qvel[:] = d.qvel[world].detach().cpu().numpy()
         mujoco.mj_forward(self.model, self.data)
         self.renderer.update_scene(self.data, self.camera)
-        return self.renderer.render().copy()
+        frame = self.renderer.render()  # a new array each call
+        if overlay:
+            self._draw_text(frame, overlay)
+        return frame
+
+    def _draw_text(self, frame: np.ndarray, lines: Sequence[str]) -> None:
+        """Write ``lines`` in white on a dark box in the top-left corner of ``frame``, in place."""
+        from PIL import Image, ImageDraw, ImageFont
+
+        if self._font is None:
+            self._font = ImageFont.load_default(size=max(10, frame.shape[0] // 28))
+        text = "\n".join(lines)
+        probe = ImageDraw.Draw(Image.new("L", (1, 1)))
+        left, top, right, bottom = probe.multiline_textbbox((0, 0), text, font=self._font)
+        pad = max(3, frame.shape[0] // 100)
+        h, w = min(frame.shape[0], bottom - top + 2 * pad), min(frame.shape[1], right - left + 2 * pad)
+        corner = Image.fromarray(frame[:h, :w])  # only the corner goes through PIL: ~0.3 ms a frame
+        draw = ImageDraw.Draw(corner)
+        draw.rectangle((0, 0, w, h), fill=(20, 22, 26))
+        draw.multiline_text((pad - left, pad - top), text, font=self._font, fill=(255, 255, 255))
+        frame[:h, :w] = np.asarray(corner)
 
     @staticmethod
     def check_path(path: str | Path) -> Path:
-        """``path`` if :meth:`write` can write it: an ``.mp4`` file, or a folder (no suffix) of PNG frames, in a
-        folder that exists or can be created and that this process can write in (probed, nothing is left)."""
+        """``path`` if :class:`VideoWriter` can write it: an ``.mp4`` file, or a folder (no suffix) of PNG frames,
+        in a folder that exists or can be created and that this process can write in (probed, nothing is left)."""
         path = Path(path)
         if path.suffix not in ("", ".mp4"):
             raise ConfigError(f"video={str(path)!r}: expected an .mp4 file, or a folder without suffix for PNG frames")
@@ -47,14 +121,48 @@ class EnvRenderer:
 
     @staticmethod
     def write(frames: list[np.ndarray], path: str | Path, fps: int = 50) -> Path:
-        path = EnvRenderer.check_path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        """Write ``frames`` at once (see :class:`VideoWriter`, which takes them one by one)."""
+        with VideoWriter(path, fps) as video:
+            for frame in frames:
+                video.append(frame)
+        return video.path
+
+
+class VideoWriter:
+    """Frames to an ``.mp4`` (x264 through imageio-ffmpeg) or to ``frame_00000.png, ...`` in a folder,
+    one at a time as they are rendered: no frame is held in memory (500 frames of 640 x 480 are
+    460 MB), and ffmpeg encodes in its own process while the rollout goes on."""
+
+    def __init__(self, path: str | Path, fps: int = 50):
+        self.path = EnvRenderer.check_path(path)
+        self.fps = fps
+        self.frames = 0
         import imageio.v2 as imageio
 
-        if path.suffix == ".mp4":
-            imageio.mimwrite(path, frames, fps=fps, macro_block_size=1)
+        self._imageio = imageio
+        if self.path.suffix == ".mp4":
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._writer = imageio.get_writer(
+                self.path, fps=fps, macro_block_size=1, ffmpeg_params=["-preset", VIDEO_PRESET],
+            )
         else:
-            path.mkdir(exist_ok=True)
-            for i, frame in enumerate(frames):
-                imageio.imwrite(path / f"frame_{i:05d}.png", frame)
-        return path
+            self.path.mkdir(parents=True, exist_ok=True)
+            self._writer = None
+
+    def append(self, frame: np.ndarray) -> None:
+        if self._writer is not None:
+            self._writer.append_data(frame)
+        else:
+            self._imageio.imwrite(self.path / f"frame_{self.frames:05d}.png", frame)
+        self.frames += 1
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+
+    def __enter__(self) -> VideoWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -4,6 +4,11 @@ MuJoCo picks its OpenGL backend when it is first imported, from ``MUJOCO_GL``: s
 later changes nothing. When it is unset (the usual case on a headless machine, where the default
 GLFW needs a display), :func:`gl_backend` probes EGL, then OSMesa, each in a short-lived
 subprocess, and switches this process's rendering to the first that makes a context.
+
+Headless machines usually render in software (Mesa's llvmpipe behind EGL), where MuJoCo's default
+4x multisampling and 4096² shadow map per light are most of a frame's cost (100 to 300 ms a frame
+at 640 x 480, against 10 to 30 ms without: docs/performance.md, "Rendering").
+:func:`offscreen_renderer` turns both off for every video locomimic renders.
 """
 
 from __future__ import annotations
@@ -15,6 +20,10 @@ import subprocess
 import sys
 
 HEADLESS_BACKENDS = ("egl", "osmesa")
+MULTISAMPLES = 0
+"""MSAA samples of the offscreen buffer (MuJoCo's default 4 triples the cost of a frame in software)."""
+SHADOWS = False
+"""Shadow maps (5x the cost of a frame in software); a checker floor shows the ground instead."""
 _PROBE = (
     "import mujoco; r = mujoco.Renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 8, 8); "
     "r.render(); r.close()"
@@ -52,3 +61,15 @@ def gl_backend() -> str:
             return name
         failures.append(f"{name}: {error}")
     raise RuntimeError("no offscreen OpenGL backend works (MUJOCO_GL unset): " + "; ".join(failures))
+
+
+def offscreen_renderer(model, width: int, height: int):
+    """A ``mujoco.Renderer`` of ``model`` on :func:`gl_backend`'s backend, without multisampling
+    (set on ``model``, which must allow ``width`` x ``height`` offscreen) and without shadows."""
+    import mujoco
+
+    gl_backend()
+    model.vis.quality.offsamples = MULTISAMPLES
+    renderer = mujoco.Renderer(model, height=height, width=width)
+    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = SHADOWS
+    return renderer
