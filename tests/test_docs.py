@@ -224,7 +224,7 @@ def check_play(ws: Workspace, commands: dict[str, str]) -> None:
     except RuntimeError:  # no OpenGL here: the rollout without its video
         command = command.replace(" video=out.mp4", "")
     out = ok(shell(f"{command} steps=20 num_envs=2", ws.root))
-    assert "episode/count" in out
+    assert any(line.startswith("episodes ") for line in out.splitlines()), out  # the table, not a dict
     if "video=" in command:
         assert (ws.root / "out.mp4").stat().st_size > 1000
 

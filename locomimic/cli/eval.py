@@ -85,38 +85,45 @@ def evaluate(env, runner, episodes: int | None = None, seed: int = 0, noise: boo
     err_sums = torch.zeros(n, len(err_keys), device=dev)
     records: dict[str, list] = {"return": [], "length": [], "terms": [], "errors": [], "ended_by": []}
 
-    for _ in range(per_env * env.max_episode_length + 1):
-        if bool((finished >= per_env).all()):
-            break
-        obs, reward, terminated, truncated, _ = env.step(runner.act(obs, deterministic=True))
-        active = finished < per_env
-        done = terminated | truncated
-        ret += reward
-        length += 1
-        term_sums += env.reward_manager.step_reward
-        if err_keys:
-            # a world that ends in this step still holds its previous step's metrics, counted already
-            keep = (~done).float().unsqueeze(-1)
-            errs = torch.stack([trackers[c].metrics[k] for c, k in err_keys], dim=-1)
-            err_sums += errs * keep
-        ending = done & active
-        if bool(ending.any()):
-            ids = ending.nonzero().squeeze(-1)
-            records["return"] += ret[ids].tolist()
-            records["length"] += length[ids].tolist()
-            records["terms"] += term_sums[ids].tolist()
-            steps = (length[ids] - 1).clamp_min(1).unsqueeze(-1)
-            records["errors"] += (err_sums[ids] / steps).tolist()
-            dones = {t: env.termination_manager.term_dones[t][ids].tolist() for t in term_names}
-            for k in range(len(ids)):
-                ended = [t for t in failures if dones[t][k]] or [t for t in term_names if dones[t][k]]
-                records["ended_by"].append(ended[0] if ended else "nan_guard")
-        finished += ending.long()
-        d = done.unsqueeze(-1)
-        ret.masked_fill_(done, 0.0)
-        length.masked_fill_(done, 0.0)
-        term_sums.masked_fill_(d, 0.0)
-        err_sums.masked_fill_(d, 0.0)
+    from locomimic.utils.progress import progress
+
+    max_steps = per_env * env.max_episode_length + 1  # the bar's ETA is an upper bound: episodes may end early
+    with progress(max_steps, "eval", unit="step") as bar:
+        for _ in range(max_steps):
+            if bool((finished >= per_env).all()):
+                break
+            obs, reward, terminated, truncated, _ = env.step(runner.act(obs, deterministic=True))
+            active = finished < per_env
+            done = terminated | truncated
+            ret += reward
+            length += 1
+            term_sums += env.reward_manager.step_reward
+            if err_keys:
+                # a world that ends in this step still holds its previous step's metrics, counted already
+                keep = (~done).float().unsqueeze(-1)
+                errs = torch.stack([trackers[c].metrics[k] for c, k in err_keys], dim=-1)
+                err_sums += errs * keep
+            ending = done & active
+            if bool(ending.any()):
+                ids = ending.nonzero().squeeze(-1)
+                records["return"] += ret[ids].tolist()
+                records["length"] += length[ids].tolist()
+                records["terms"] += term_sums[ids].tolist()
+                steps = (length[ids] - 1).clamp_min(1).unsqueeze(-1)
+                records["errors"] += (err_sums[ids] / steps).tolist()
+                dones = {t: env.termination_manager.term_dones[t][ids].tolist() for t in term_names}
+                for k in range(len(ids)):
+                    ended = [t for t in failures if dones[t][k]] or [t for t in term_names if dones[t][k]]
+                    records["ended_by"].append(ended[0] if ended else "nan_guard")
+                bar.set_postfix_str(f"episodes {len(records['return'])}/{n * per_env}", refresh=False)
+            finished += ending.long()
+            d = done.unsqueeze(-1)
+            ret.masked_fill_(done, 0.0)
+            length.masked_fill_(done, 0.0)
+            term_sums.masked_fill_(d, 0.0)
+            err_sums.masked_fill_(d, 0.0)
+            bar.update()
+        bar.total = bar.n  # all episodes in: the bar ends full
 
     def mean_std(values: list[float]) -> tuple[float, float]:
         t = torch.tensor(values, dtype=torch.float64)

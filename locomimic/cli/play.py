@@ -10,27 +10,71 @@ from omegaconf import DictConfig
 
 from locomimic.conf import CONF_DIR
 
+PLAY_SUFFIX = "-Play"
+"""A task's viewing variant (e.g. ``Tracking-Flat-G1-Play``: the reference as a ghost) is this name after it."""
+
+
+def viewing_task(task: str) -> str:
+    """``task``'s viewing variant when one is registered, else ``task``."""
+    from locomimic.registry import list_tasks
+
+    return task + PLAY_SUFFIX if not task.endswith(PLAY_SUFFIX) and task + PLAY_SUFFIX in list_tasks() else task
+
 
 def rollout(env, runner, steps: int, video: str | None = None) -> dict[str, float]:
+    """``steps`` deterministic env steps of ``runner``'s policy, with a progress bar on stderr; with
+    ``video``, world 0 is rendered after every ``frame_stride`` steps (time and return of its episode in
+    the corner) and streamed to that file. Returns the means over the episodes finished (:class:`EpisodeStats`)."""
+    from contextlib import nullcontext
+
     from locomimic.rl import EpisodeStats
+    from locomimic.utils.progress import progress
 
     env.eval_mode()
     obs, _ = env.reset()
-    stats = EpisodeStats(env.num_envs, env.device)
-    frames = []
-    renderer = None
+    stats = EpisodeStats(env.num_envs, env.device, env.nan_resets)
+    renderer = writer = None
+    stride = 1
     if video:
-        from locomimic.envs.render import EnvRenderer
+        from locomimic.envs.render import EnvRenderer, VideoWriter, frame_stride
 
         renderer = EnvRenderer(env)
-    for _ in range(steps):
-        obs, reward, terminated, truncated, _ = env.step(runner.act(obs, deterministic=True))
-        stats.update(reward, terminated | truncated)
-        if renderer is not None:
-            frames.append(renderer.render(world=0))
-    if renderer is not None:
-        print(f"wrote {renderer.write(frames, video, fps=round(1.0 / env.step_dt))}")
+        stride = frame_stride(env.step_dt)
+        writer = VideoWriter(video, fps=round(1.0 / (env.step_dt * stride)))
+    episode, episode_steps, episode_return, last = 1, 0, 0.0, ""  # world 0's, for the overlay
+    with progress(steps, "play", unit="step") as bar, writer or nullcontext():
+        for step in range(steps):
+            obs, reward, terminated, truncated, _ = env.step(runner.act(obs, deterministic=True))
+            done = terminated | truncated
+            stats.update(reward, done)
+            if renderer is not None:
+                episode_steps, episode_return = episode_steps + 1, episode_return + float(reward[0])
+                if bool(done[0]):  # the world was reset in this step: the frame shows the next episode's start
+                    last = f" (last: {episode_return:.3f} in {episode_steps * env.step_dt:.2f} s)"
+                    episode, episode_steps, episode_return = episode + 1, 0, 0.0
+                if step % stride == 0:
+                    overlay = (f"t {episode_steps * env.step_dt:6.2f} s", f"return {episode_return:8.3f}",
+                               f"episode {episode}{last}")
+                    writer.append(renderer.render(world=0, overlay=overlay))
+                    bar.set_postfix_str(f"frames {writer.frames}", refresh=False)
+            bar.update()
+    if writer is not None:
+        print(f"wrote {writer.path} ({writer.frames} frames, {writer.fps} fps)")
     return stats.pop()
+
+
+def format_play(stats: dict[str, float], max_episode_length: int) -> str:
+    """The rollout's means, laid out as ``locomimic-eval``'s report."""
+    count = int(stats["episode/count"])
+    lines = [f"episodes     {count} finished"]
+    if count:
+        lines += [
+            f"mean return  {stats['episode/return']:.3f}",
+            f"mean length  {stats['episode/length']:.1f} (of {max_episode_length})",
+        ]
+    if stats.get("sim/nan_resets"):
+        lines.append(f"nan resets   {int(stats['sim/nan_resets'])}")
+    return "\n".join(lines)
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="play", version_base=None)
@@ -52,17 +96,33 @@ def _main(cfg: DictConfig) -> None:
             from locomimic.envs.render import EnvRenderer
 
             EnvRenderer.check_path(cfg.video)  # writable: a video is never lost after the rollout
-        task = cfg.task or read_run_config(run_dir)["task"]
+        run_task = read_run_config(run_dir)["task"]
+        task = cfg.task or viewing_task(run_task)
         # motion commands start where asked, over the run's own mode (e.g. SAC's uniform sampling)
         over = eval_env_overrides(get_task(task).env_cfg(), pushes=True, sampling=cfg.sampling)
-        env, runner, _ = runners.load_run(
+        gl_probe = None
+        if cfg.video:  # the GL probe (a subprocess, ~1.5 s) runs while the env and runner are built
+            from concurrent.futures import ThreadPoolExecutor
+
+            from locomimic.utils.gl import gl_backend
+
+            gl_probe = ThreadPoolExecutor(max_workers=1).submit(gl_backend)
+        env, runner, resolved = runners.load_run(
             run_dir, device=cfg.device, num_envs=cfg.num_envs, checkpoint=cfg.checkpoint, task=task,
             env_overrides=over, plan=cfg.plan,
         )
+        if gl_probe is not None:  # no working backend: said before the rollout, not after it
+            try:
+                gl_probe.result()
+            except RuntimeError as e:
+                raise ConfigError(f"video={cfg.video!r}: {e}") from None
     except (ConfigError, KeyError) as e:
         sys.exit(report_error("locomimic-play", e))
+    shown = task if task == run_task else f"{task} (the run's {run_task}, viewed; task={run_task} plays it as trained)"
+    print(f"locomimic-play {shown} | {resolved['agent_choice']} | {env.num_envs} envs | {cfg.steps} steps | {env.device}",
+          flush=True)
     torch.manual_seed(cfg.seed)
-    print(rollout(env, runner, cfg.steps, cfg.video))
+    print(format_play(rollout(env, runner, cfg.steps, cfg.video), env.max_episode_length))
 
 
 def main() -> None:

@@ -7,6 +7,8 @@ finished run's env and runner from its ``config.yaml`` and loads a checkpoint (e
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 from pathlib import Path
 
@@ -72,7 +74,9 @@ def load_run(run_dir: str | Path, device: str = "auto", num_envs: int | None = N
             raise ConfigError(f"plan={plan!r}: expected true, false or null")
         agent["plan"] = plan
     env = ManagerBasedRlEnv(env_cfg, device=device)
-    runner = build_runner(env, resolved["agent_choice"], agent, None, device, {"backend": "none"})
+    # rsl-rl prints its networks while the runner is built: training shows them, eval / export / play do not
+    with contextlib.redirect_stdout(io.StringIO()):
+        runner = build_runner(env, resolved["agent_choice"], agent, None, device, {"backend": "none"})
     load_checkpoint_into(runner, ckpt)
     return env, runner, resolved
 

@@ -14,6 +14,7 @@ ground.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -28,11 +29,19 @@ CHECKER_RGB = ((0.52, 0.56, 0.60), (0.32, 0.36, 0.40))
 CHECKER_TILE_M = 0.5
 SKY_RGB = ((0.62, 0.74, 0.86), (0.20, 0.24, 0.30))
 """Top and bottom of the sky's gradient (a scene without a skybox of its own)."""
+VIDEO_FPS = 30
+"""At most this many frames per second of simulated time: a video shows every k-th env step (25 fps at the
+usual 0.02 s step), in real time, for half the rendering and encoding of one frame a step."""
 VIDEO_PRESET = "superfast"
 """x264 preset of .mp4 videos: about half the encoding time of the default (medium), files about twice as
 large (0.3 MB for 500 Cartpole frames)."""
 RENDER_PREFIX = "render/"
 """Names of the textures and materials the renderer adds (they exist only in the render model)."""
+
+
+def frame_stride(step_dt: float) -> int:
+    """Env steps per video frame: the smallest whole number that keeps the video at or under ``VIDEO_FPS``."""
+    return max(1, math.ceil(1.0 / (step_dt * VIDEO_FPS) - 1e-9))
 
 
 def render_model(spec: mujoco.MjSpec, width: int, height: int) -> mujoco.MjModel:
