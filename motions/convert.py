@@ -13,11 +13,11 @@ from typing import Sequence
 import mujoco
 import numpy as np
 import torch
-from tqdm import tqdm
 
 from locomimic.motions.formats import MotionClip, MotionFormatError, load_csv, save_npz
 from locomimic.robots.unitree_g1 import JOINT_NAMES, g1_model
 from locomimic.utils.math import quat_box_minus, slerp
+from locomimic.utils.progress import track
 
 
 def resample(root_pos: np.ndarray, root_quat: np.ndarray, joint_pos: np.ndarray, input_fps: float,
@@ -95,7 +95,8 @@ def clip_from_qpos(model: mujoco.MjModel, root_pos: np.ndarray, root_quat_wxyz: 
     qpos[:, joint_adr] = joint_pos
     body_pos_w = np.empty((num_frames, len(body_ids), 3))
     body_quat_w = np.empty((num_frames, len(body_ids), 4))
-    for t in tqdm(range(num_frames), desc="forward kinematics", unit="frame", disable=not progress):
+    frames = track(range(num_frames), "forward kinematics", unit="frame") if progress else range(num_frames)
+    for t in frames:
         data.qpos[:] = qpos[t]
         mujoco.mj_kinematics(model, data)
         body_pos_w[t] = data.xpos[body_ids]
