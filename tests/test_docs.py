@@ -334,7 +334,7 @@ def test_no_cuda_driver_warning_where_the_cpu_is_the_only_device():
 
     if torch.cuda.is_available():
         pytest.skip("a CUDA machine: warp finds its driver and prints no such warning")
-    command = [sys.executable, "-c", "import locomimic.sim, warp; warp.init(); print(warp.get_cuda_device_count())"]
+    command = [sys.executable, "-c", "import locomimic.sim.simulation, warp; warp.init(); print(warp.get_cuda_device_count())"]
     quiet = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert quiet.returncode == 0 and quiet.stdout.split()[-1] == "0"
     assert "CUDA driver" not in quiet.stderr
