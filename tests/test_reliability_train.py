@@ -184,3 +184,24 @@ def test_env_config_with_numpy_numbers_is_written():
 
     text = yaml.safe_dump(cfg_to_dict({"kp": np.float64(40.0), "n": np.int64(3), "on": np.bool_(True), "s": 2.5}))
     assert yaml.safe_load(text) == {"kp": 40.0, "n": 3, "on": True, "s": 2.5}
+
+
+def test_a_full_disk_while_logging_is_one_line(tmp_path):
+    from locomimic.rl.logger import MetricLogger
+
+    logger = MetricLogger(tmp_path / "run", backend="none")
+    logger.log({"x": 1.0}, 1)
+
+    class Full:
+        def write(self, text):
+            raise OSError(28, "No space left on device")
+
+        def flush(self):
+            pass
+
+        def close(self):
+            pass
+
+    logger._jsonl = Full()
+    with pytest.raises(ConfigError, match=r"cannot write .*metrics.jsonl: No space left on device"):
+        logger.log({"x": 2.0}, 2)

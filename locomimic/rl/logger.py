@@ -73,8 +73,13 @@ class MetricLogger:
             self._open()
         if self._jsonl is not None:
             row = {"iteration": step, "time_s": round(self.elapsed_s, 3), **metrics}
-            self._jsonl.write(json.dumps(row) + "\n")
-            self._jsonl.flush()
+            try:
+                self._jsonl.write(json.dumps(row) + "\n")
+                self._jsonl.flush()
+            except OSError as e:  # a full disk mid-run: one line (the checkpoints written so far stay whole)
+                from locomimic.utils.config import ConfigError
+
+                raise ConfigError(f"cannot write {self.log_dir / 'metrics.jsonl'}: {e.strerror or e}") from None
         if self._tb is not None:
             for k, v in metrics.items():
                 self._tb.add_scalar(k, v, step)
