@@ -10,7 +10,9 @@
   expert's action for exactly the states it holds, labelled on the policy's own trajectories.
   The critic and actor read only their own groups (``obs_groups``), never the expert's.
 * :class:`ImitationSchedule` anneals beta from ``coef`` to 0 (linear or exponential) over
-  ``anneal_iterations``; with ``coef = 0`` and no BC checkpoint this is plain PPO from scratch.
+  ``anneal_iterations`` with the project's one schedule (:class:`locomimic.rl.schedule.Anneal`, also the
+  off-policy runners' demonstration schedules); with ``coef = 0`` and no BC checkpoint this is plain PPO
+  from scratch.
 
 Config: the PPO dict plus ``imitation: {coef, anneal_iterations, schedule, expert_group,
 critic_warmup_iterations}`` (:class:`ImitationSchedule`).
@@ -19,7 +21,6 @@ critic_warmup_iterations}`` (:class:`ImitationSchedule`).
 from __future__ import annotations
 
 import copy
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,6 +32,7 @@ from torch import nn
 
 from locomimic.agents.ppo.runner import PpoRunner
 from locomimic.rl import Iteration
+from locomimic.rl.schedule import Anneal
 
 
 @dataclass(kw_only=True)
@@ -48,16 +50,17 @@ class ImitationSchedule:
     first policy-gradient steps then follow advantages of a fitted critic, not of a random one."""
 
     def __post_init__(self) -> None:
-        if self.schedule not in ("linear", "exponential"):
-            raise ValueError(f"imitation.schedule: expected 'linear' or 'exponential', got {self.schedule!r}")
-        if self.coef < 0 or self.anneal_iterations < 0:
-            raise ValueError(f"imitation: coef and anneal_iterations must be >= 0, got {self.coef}, {self.anneal_iterations}")
+        try:
+            self.anneal()
+        except ValueError as e:
+            raise ValueError(f"imitation.{e} (coef, anneal_iterations, schedule)") from None
+
+    def anneal(self) -> Anneal:
+        """beta as the project's one annealed weight (:class:`locomimic.rl.schedule.Anneal`)."""
+        return Anneal(self.coef, self.anneal_iterations, self.schedule)
 
     def beta(self, iteration: int) -> float:
-        if iteration >= self.anneal_iterations or self.coef == 0.0:
-            return 0.0
-        frac = iteration / self.anneal_iterations
-        return self.coef * (1.0 - frac if self.schedule == "linear" else math.exp(-5.0 * frac))
+        return self.anneal()(iteration)
 
 
 class ImitationPpo(PPO):

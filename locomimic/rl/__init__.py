@@ -1,5 +1,5 @@
 """What every runner shares: the rollout collector, the replay buffer, the training-loop cadence, the runner
-protocol, checkpoints and logging (networks and the observation normaliser: :mod:`locomimic.rl.networks`,
+protocol, checkpoints and logging, the annealed weights (``Anneal``) (networks and the observation normaliser: :mod:`locomimic.rl.networks`,
 :mod:`locomimic.rl.normalizer`).
 
 Names are imported from their modules at first use, so that finding a run's checkpoints
@@ -24,6 +24,7 @@ _HOMES = {
     "ReplayBuffer": "replay",
     "Window": "replay",
     "Runner": "runner",
+    "Anneal": "schedule",
 }
 
 __all__ = sorted(_HOMES)
