@@ -7,7 +7,8 @@ Critic target (report Algorithm 2 line 10, and eq. 4 for MeanSAC)::
 with ``Q'`` the minimum of the two target critics (SAC) or their mean (MeanSAC). Only ``terminated``
 stops the bootstrap: a transition cut by the time limit (``truncated``) still bootstraps from the true
 next observation. The actor minimises ``alpha * log pi(a|s) - Q(s, a)`` with the same min / mean
-(eq. 5), and alpha follows ``-(log alpha * (log pi + target_entropy)).mean()``.
+(eq. 5), and alpha follows ``-(log alpha * (log pi + target_entropy)).mean()``. With demonstrations the
+actor loss adds ``beta(t) MSE(tanh(mean), demonstrated action)`` (:mod:`locomimic.rl.demo_mixing`).
 
 Under ``torchrun`` every gradient is averaged over the ranks before clipping and stepping, and the
 observation normaliser (:mod:`locomimic.rl.normalizer`) pools its batch statistics over the ranks, so all
@@ -201,19 +202,28 @@ class Sac(nn.Module):
         self.num_critic_updates += 1
         return {"loss/critic": loss.detach(), "q/mean": q.detach().mean(), "q/target_mean": target_mean.mean()}
 
-    def update_actor(self, batch: Transition, generator: torch.Generator | None = None) -> dict[str, torch.Tensor]:
+    def update_actor(self, batch: Transition, generator: torch.Generator | None = None, bc: Transition | None = None,
+                     bc_coef: float = 0.0) -> dict[str, torch.Tensor]:
+        """One actor step; with demonstration rows ``bc`` and ``bc_coef > 0`` the loss adds
+        ``bc_coef * MSE(tanh(mean), demonstrated action)`` (:mod:`locomimic.rl.demo_mixing`)."""
         alpha = self.log_alpha.detach().exp()
         action, log_prob = self.actor.sample(self.actor_obs(batch.obs), generator)
         self.critic.requires_grad_(False)  # the actor loss moves the actor only
         q = self.critic.q(self.critic_obs(batch.obs), action)
         self.critic.requires_grad_(True)
         loss = actor_loss(log_prob, q, alpha, self.cfg.mean_q)
+        bc_loss = None
+        if bc is not None and bc_coef > 0.0:
+            bc_loss = (self.actor.deterministic(self.actor_obs(bc.obs)) - bc.action.clamp(-1.0, 1.0)).square().mean()
+            loss = loss + bc_coef * bc_loss
         self.actor_optimizer.zero_grad(set_to_none=True)
         loss.backward()
         distributed.all_reduce_grads(self.actor.parameters())
         self._clip(self.actor)
         self.actor_optimizer.step()
         metrics = {"loss/actor": loss.detach(), "policy/entropy": -log_prob.detach().mean()}
+        if bc_loss is not None:
+            metrics["loss/bc"] = bc_loss.detach()
         if self.alpha_optimizer is not None:
             a_loss = alpha_loss(self.log_alpha, log_prob, self.target_entropy)
             self.alpha_optimizer.zero_grad(set_to_none=True)
@@ -224,11 +234,13 @@ class Sac(nn.Module):
         metrics["policy/alpha"] = self.log_alpha.detach().exp()
         return metrics
 
-    def update(self, batch: Transition, generator: torch.Generator | None = None) -> dict[str, torch.Tensor]:
-        """One critic step; one actor (and alpha) step every ``policy_frequency`` critic steps."""
+    def update(self, batch: Transition, generator: torch.Generator | None = None, bc: Transition | None = None,
+               bc_coef: float = 0.0) -> dict[str, torch.Tensor]:
+        """One critic step; one actor (and alpha) step every ``policy_frequency`` critic steps (with the
+        behaviour-cloning term on ``bc`` when ``bc_coef > 0``)."""
         metrics = self.update_critic(batch, generator)
         if self.num_critic_updates % self.cfg.policy_frequency == 0:
-            metrics |= self.update_actor(batch, generator)
+            metrics |= self.update_actor(batch, generator, bc, bc_coef)
         return metrics
 
     # --- checkpoints ---

@@ -10,7 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from locomimic.utils.config import DictConfigMixin
+from locomimic.rl.demo_config import DemosCfg
+from locomimic.utils.config import ConfigError, DictConfigMixin
 
 
 @dataclass(kw_only=True)
@@ -85,6 +86,9 @@ class SacCfg(DictConfigMixin):
     """Observation group the actor reads."""
     critic_obs_group: str = "critic"
     """Observation group the critics read; falls back to ``actor_obs_group`` when the env lacks it."""
+    demos: DemosCfg = field(default_factory=DemosCfg)
+    """Demonstrations (:class:`~locomimic.rl.demo_config.DemosCfg`, :mod:`locomimic.rl.demo_mixing`): a pre-filled replay buffer, an annealed
+    share of every batch and an annealed behaviour-cloning term on the actor; off unless ``demos.source``."""
 
     # --- bookkeeping ---
     seed: int = 0
@@ -95,6 +99,10 @@ class SacCfg(DictConfigMixin):
     """Write ``model_<iteration>.pt`` every this many iterations (and at the end of ``learn``)."""
 
     def __post_init__(self) -> None:
+        self.demos = DemosCfg.coerce(self.demos)
+        if self.demos.pretrain_updates:
+            raise ConfigError(f"SacCfg.demos.pretrain_updates={self.demos.pretrain_updates}: only TD-MPC2 pre-trains "
+                              f"on demonstrations; SAC and MeanSAC take 0")  # fmt: skip
         checks = {
             "log_std_min < log_std_max": self.log_std_min < self.log_std_max,
             "v_min < v_max": self.v_min < self.v_max,

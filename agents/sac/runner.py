@@ -3,6 +3,11 @@
 One iteration is ``num_steps_per_iteration`` batched steps of all envs followed by
 ``num_updates_per_iteration`` critic updates (and every ``policy_frequency``-th an actor update).
 
+With ``demos.source`` set (:class:`~locomimic.rl.demo_config.DemosCfg`), the demonstrations are read (or a
+policy is rolled out in ``env``) before the first collection, written into the replay buffer, and every
+update draws its annealed share of the batch from them and weighs the actor's behaviour-cloning term by
+its annealed beta (:mod:`locomimic.rl.demo_mixing`).
+
 Under ``torchrun`` each rank collects into its own replay buffer with its own seed; :meth:`SacRunner.learn`
 starts every rank from rank 0's networks and :class:`Sac` averages every gradient over the ranks, so the
 networks stay identical. Only rank 0 prints, logs and checkpoints.
@@ -33,6 +38,8 @@ from locomimic.rl import (
     training_iterations,
 )
 from locomimic.rl.checkpoint import signature
+from locomimic.rl.demo_mixing import DemoMixer, prefill
+from locomimic.rl.demos import DemoSpec, env_config_name, load_source
 
 
 class SacRunner:
@@ -78,6 +85,10 @@ class SacRunner:
         # Updates start once the buffer holds this many steps per env (it cannot hold more than capacity).
         self._warmup_steps = max(1, min(cfg.learning_starts * cfg.num_steps_per_iteration, cfg.buffer_capacity_per_env))
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
+        self.demos: DemoMixer | None = None
+        """The demonstrations and their schedules; None without ``demos.source``."""
+        if cfg.demos.enabled:
+            self.demos = self._load_demos([cfg.actor_obs_group, critic_group])
         self.collector = Collector(env)
         self.logger = MetricLogger(self.log_dir, backend=logger_backend, config=cfg.to_dict(), project=project)
         self.current_iteration = 0
@@ -88,6 +99,23 @@ class SacRunner:
                 f"{self.buffer.memory_bytes() / 2**20:.1f} MiB on {self.device}",
                 flush=True,
             )
+
+    def _load_demos(self, groups: list[str]) -> DemoMixer:
+        """Read (or roll out in the env, before its collector resets it) the demonstrations, pre-fill the buffer."""
+        d = self.cfg.demos
+        groups = list(dict.fromkeys(groups))
+        spec = DemoSpec(d.task, {g: self.env.observation_dims[g] for g in groups}, int(self.env.num_actions),
+                        env_config_name(self.env))  # fmt: skip
+        demos = load_source(d.source, self.env, spec, d.num_transitions, d.obs_group, d.action_noise, self.device,
+                            self.generator)  # fmt: skip
+        if d.prefill:
+            steps = prefill(self.buffer, demos)
+            for t in demos:
+                self.alg.observe(t.obs)
+            if distributed.is_main_process():
+                print(f"[SacRunner] {len(demos)} demonstration transitions ({demos.source or d.source}); "
+                      f"{steps} steps per env pre-filled", flush=True)  # fmt: skip
+        return DemoMixer(demos, d, self.cfg.batch_size, self.device)
 
     # --- training ---
     def _random_action(self) -> torch.Tensor:
@@ -113,8 +141,14 @@ class SacRunner:
             return {}
         per_key: dict[str, list[torch.Tensor]] = defaultdict(list)
         for _ in range(self.cfg.num_updates_per_iteration):
-            batch = self.buffer.sample(self.cfg.batch_size, self.generator)
-            for key, value in self.alg.update(batch, self.generator).items():
+            if self.demos is None:
+                metrics = self.alg.update(self.buffer.sample(self.cfg.batch_size, self.generator), self.generator)
+            else:
+                u = self.alg.num_critic_updates
+                batch, bc, beta = self.demos.sample(u, self.buffer, self.generator)
+                metrics = self.alg.update(batch, self.generator, bc, beta)
+                metrics |= {k: torch.tensor(v, device=self.device) for k, v in self.demos.metrics(u).items()}
+            for key, value in metrics.items():
                 per_key[key].append(value)
         return {key: torch.stack(values).mean() for key, values in per_key.items()}
 

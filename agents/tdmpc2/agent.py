@@ -15,6 +15,8 @@ Given a batch of windows (:class:`~locomimic.rl.replay.Window`: the state group 
 3. Policy prior, on the detached unrolled latents: maximise ``Q(z, a ~ pi(z)) / S + beta H(pi)``
    with the Q weights frozen, where ``S`` is a running 5-95 % percentile range of Q that makes
    ``beta`` independent of the reward scale; again weighted ``rho ** t``.
+   With demonstration windows ``bc`` and a weight ``bc_coef > 0`` (:mod:`locomimic.rl.demo_mixing`), the
+   prior's loss adds ``bc_coef * MSE(tanh(mean(z)), demonstrated action)`` on their encoded states.
 4. Polyak update of the target Q ensemble.
 
 Under ``torchrun`` both gradients are averaged over the ranks before clipping, and the Q scale is
@@ -81,8 +83,9 @@ class TdMpc2Agent:
         next_q = self.model.Q(next_z, next_action, return_type="min", target=True)
         return reward + self.cfg.discount * (1 - terminated) * next_q
 
-    def update(self, batch: Window) -> dict[str, torch.Tensor]:
-        """One gradient step; returns detached scalar tensors (no host sync)."""
+    def update(self, batch: Window, bc: Window | None = None, bc_coef: float = 0.0) -> dict[str, torch.Tensor]:
+        """One gradient step (with the prior's behaviour-cloning term on ``bc`` when ``bc_coef > 0``);
+        returns detached scalar tensors (no host sync)."""
         cfg, model = self.cfg, self.model
         obs, action, reward = batch.obs[cfg.obs_group], batch.action, batch.reward
         terminated = batch.terminated.float()
@@ -131,6 +134,12 @@ class TdMpc2Agent:
         self.q_scale.update(distributed.all_gather_cat(q[0].detach()))
         entropy = -log_prob
         pi_loss = (-(cfg.entropy_coef * entropy + self.q_scale(q)).mean(1) * rho).mean()
+        bc_loss = None
+        if bc is not None and bc_coef > 0.0:
+            with torch.no_grad():
+                z_bc = model.encode(bc.obs[cfg.obs_group][:-1])  # [H, b, L]: the states the actions were taken in
+            bc_loss = (model.pi_mean(z_bc) - bc.action.clamp(-1.0, 1.0)).square().mean()
+            pi_loss = pi_loss + bc_coef * bc_loss
         self.pi_optim.zero_grad(set_to_none=True)
         pi_loss.backward()
         distributed.all_reduce_grads(model.pi_parameters())
@@ -138,7 +147,8 @@ class TdMpc2Agent:
         self.pi_optim.step()
 
         model.soft_update_target_q(cfg.tau)
-        return {
+        extra = {} if bc_loss is None else {"loss/bc": bc_loss.detach()}
+        return extra | {
             "loss/consistency": consistency_loss.detach(),
             "loss/reward": reward_loss.detach(),
             "loss/value": value_loss.detach(),

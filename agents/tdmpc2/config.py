@@ -7,9 +7,10 @@ MPPI planning, as in the report.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
+from locomimic.rl.demo_config import DemosCfg
 from locomimic.utils.config import DictConfigMixin
 
 
@@ -112,6 +113,13 @@ class TdMpc2Cfg(DictConfigMixin):
     explore_noise: float = 0.3
     """Half-width of that uniform action noise."""
 
+    # --- demonstrations ---
+    demos: DemosCfg = field(default_factory=DemosCfg)
+    """Demonstrations (:class:`~locomimic.rl.demo_config.DemosCfg`, :mod:`locomimic.rl.demo_mixing`): a
+    pre-filled replay buffer, an annealed share of every batch of windows, an annealed behaviour-cloning
+    term on the policy prior and ``demos.pretrain_updates`` world-model updates on them before the first
+    env step; off unless ``demos.source``."""
+
     # --- bookkeeping ---
     seed: int = 0
     """Seed of network initialisation, planning noise and replay sampling."""
@@ -121,6 +129,7 @@ class TdMpc2Cfg(DictConfigMixin):
     """Write ``model_<iteration>.pt`` every this many iterations (and at the end of ``learn``)."""
 
     def __post_init__(self) -> None:
+        self.demos = DemosCfg.coerce(self.demos)
         checks = {
             "latent_dim a multiple of simnorm_dim": self.latent_dim % self.simnorm_dim == 0,
             "num_enc_layers >= 1": self.num_enc_layers >= 1,

@@ -8,6 +8,12 @@ Checkpoints (``model_<iteration>.pt``) hold the world model (target Q and obs no
 included), both optimizers, the Q scale and the iteration. The replay buffer is *not* saved:
 a resumed run refills it (planning with the restored model) before updating again.
 
+With ``demos.source`` set (:class:`~locomimic.rl.demo_config.DemosCfg`) the demonstrations are read (or a
+policy is rolled out in ``env``) when training starts, written into the replay buffer, and the world
+model and prior take ``demos.pretrain_updates`` updates on them alone before the first env step; then
+every update draws its annealed share of windows from them and weighs the prior's behaviour-cloning term
+by its annealed beta (:mod:`locomimic.rl.demo_mixing`). A resumed run re-fills but does not pre-train again.
+
 Under ``torchrun`` each rank plans in its own envs with its own seed into its own buffer; :meth:`learn`
 starts every rank from rank 0's model, the observation normaliser pools the states of all ranks, and
 :class:`TdMpc2Agent` averages the gradients, so the model stays identical on every rank.
@@ -42,6 +48,8 @@ from locomimic.rl import (
     training_iterations,
 )
 from locomimic.rl.checkpoint import signature
+from locomimic.rl.demo_mixing import DemoMixer, prefill
+from locomimic.rl.demos import DemoSpec, env_config_name, load_source
 from locomimic.rl.normalizer import update_obs_normalizer
 
 
@@ -100,6 +108,10 @@ class TdMpc2Runner:
         self._resumed_at: int | None = None  # the iteration of the loaded checkpoint
         self._act_planner: MppiPlanner | None = None  # warm starts of ``act``, apart from training's
         self._buffer_ready = False
+        self.demos: DemoMixer | None = None
+        """The demonstrations and their schedules, once training starts; None without ``demos.source``."""
+        self.num_updates = 0
+        """Gradient updates taken (pre-training apart): the demonstration schedules' clock, checkpointed."""
         explore = torch.zeros(self.num_envs, 1, device=self.device)
         explore[: min(cfg.explore_envs, self.num_envs)] = cfg.explore_noise
         self._explore_scale = explore  # [num_envs, 1]: half-width of the uniform action noise per env
@@ -143,18 +155,58 @@ class TdMpc2Runner:
 
     # --- training ---
     def _prepare(self) -> None:
-        """The collector, the replay buffer and the logger, the first time training needs them."""
+        """The collector, the replay buffer and the logger, the first time training needs them (and the
+        demonstrations, read or rolled out before the collector resets the env, and pre-training)."""
+        if self._collector is None and self.cfg.demos.enabled:
+            self._make_buffer()
+            self.demos = self._load_demos()
         if self._collector is None:
             self._collector = Collector(self.env)
         if self.buffer is None:
-            dims = {self.cfg.obs_group: self.model.obs_dim}
-            self.buffer = ReplayBuffer(self._buffer_capacity_per_env, self.num_envs, dims, self.num_actions,
-                                       self.device, horizon=self.cfg.horizon)
+            self._make_buffer()
         if self._logger is None:
             self._logger = MetricLogger(self.log_dir, backend=self.logger_backend, config=self.cfg.to_dict(),
                                         project=self.project)
             if self._resumed_at is not None:
                 self._logger.resume(self._resumed_at, self._resumed_s)
+            if self.demos is not None and self.current_iteration == 0 and self.cfg.demos.pretrain_updates:
+                self._pretrain(self.cfg.demos.pretrain_updates)
+
+    def _make_buffer(self) -> None:
+        dims = {self.cfg.obs_group: self.model.obs_dim}
+        self.buffer = ReplayBuffer(self._buffer_capacity_per_env, self.num_envs, dims, self.num_actions,
+                                   self.device, horizon=self.cfg.horizon)
+
+    def _load_demos(self) -> DemoMixer:
+        d, group = self.cfg.demos, self.cfg.obs_group
+        spec = DemoSpec(d.task, {group: self.model.obs_dim}, self.num_actions, env_config_name(self.env))
+        demos = load_source(d.source, self.env, spec, d.num_transitions, d.obs_group, d.action_noise, self.device)
+        if d.prefill:
+            steps = prefill(self.buffer, demos)
+            for t in demos:
+                update_obs_normalizer(self.model.obs_normalizer, t.obs[group])
+            if distributed.is_main_process():
+                print(f"[TdMpc2Runner] {len(demos)} demonstration transitions ({demos.source or d.source}); "
+                      f"{steps} steps per env pre-filled", flush=True)  # fmt: skip
+        return DemoMixer(demos, d, self.cfg.batch_size, self.device, horizon=self.cfg.horizon)
+
+    def _pretrain(self, num_updates: int) -> dict[str, float]:
+        """``num_updates`` updates on demonstration windows alone, beta at its update-0 value; the means of
+        the last tenth of them, printed."""
+        beta = self.demos.beta(0)
+        tail: dict[str, list[torch.Tensor]] = {}
+        for i in range(num_updates):
+            windows = self.demos.store.sample_windows(self.cfg.batch_size)
+            metrics = self.agent.update(windows, windows if beta > 0 else None, beta)
+            if i >= num_updates - max(1, num_updates // 10):
+                for k, v in metrics.items():
+                    tail.setdefault(k, []).append(v)
+        means = {k: float(torch.stack(v).mean()) for k, v in tail.items()}
+        if distributed.is_main_process():
+            shown = ", ".join(f"{k} {means[k]:.3g}" for k in ("loss/consistency", "loss/reward", "loss/value", "loss/bc")
+                              if k in means)  # fmt: skip
+            print(f"[TdMpc2Runner] pre-trained on demonstrations for {num_updates} updates: {shown}", flush=True)
+        return means
 
     def _can_update(self) -> bool:
         if not self._buffer_ready:
@@ -217,7 +269,15 @@ class TdMpc2Runner:
         if not self._can_update():
             return sums
         for _ in range(self.cfg.updates_per_collect):
-            for k, v in self.agent.update(self.buffer.sample_windows(self.cfg.batch_size)).items():
+            if self.demos is None:
+                metrics = self.agent.update(self.buffer.sample_windows(self.cfg.batch_size))
+            else:
+                u = self.num_updates
+                batch, bc, beta = self.demos.sample_windows(u, self.buffer)
+                metrics = self.agent.update(batch, bc, beta)
+                metrics |= {k: torch.tensor(v, device=self.device) for k, v in self.demos.metrics(u).items()}
+            self.num_updates += 1
+            for k, v in metrics.items():
                 sums[k] = sums[k] + v if k in sums else v
         return {k: v / self.cfg.updates_per_collect for k, v in sums.items()}
 
@@ -285,6 +345,7 @@ class TdMpc2Runner:
                 "model": self.model.state_dict(),
                 "agent": self.agent.state_dict(),
                 "iteration": self.current_iteration,
+                "num_updates": self.num_updates,
                 "elapsed_s": self._elapsed_s(),
                 "cfg": self.cfg.to_dict(),
             },
@@ -301,6 +362,7 @@ class TdMpc2Runner:
             raise ValueError(f"checkpoint {path} does not fit this TdMpc2Cfg / env (network shapes differ): {e}") from e
         self.agent.load_state_dict(state["agent"])
         self.current_iteration = int(state["iteration"])
+        self.num_updates = int(state.get("num_updates", 0))  # checkpoints before demonstrations lack it
         self._resumed_s = float(state.get("elapsed_s", 0.0))
         self._resumed_at = self.current_iteration
         if self._logger is not None:
