@@ -236,9 +236,14 @@ class SacRunner:
     def act(self, obs: TensorDict, deterministic: bool = True) -> torch.Tensor:
         return self.alg.act(obs, deterministic=deterministic, generator=self.generator)
 
+    def frozen_policy(self) -> DeterministicPolicy:
+        """A CPU copy of the deterministic actor with its normaliser, ``obs [B, D] -> actions [B, A]`` (what
+        ONNX exports; it reads the ``actor_obs_group``): a snapshot that later updates leave alone."""
+        return DeterministicPolicy(self.alg.actor_normalizer, self.alg.actor)
+
     def export_onnx(self, path: str | Path, metadata: dict | None = None) -> float:
         """Write the deterministic actor with its normaliser to ONNX; returns the onnxruntime max error."""
-        policy = DeterministicPolicy(self.alg.actor_normalizer, self.alg.actor)
+        policy = self.frozen_policy()
         obs_dim = self.env.observation_dims[self.cfg.actor_obs_group]
         probe = self.collector.obs[self.cfg.actor_obs_group][:64]  # the observations a deployed policy sees
         return export_policy(policy, obs_dim, path, env=self.env, metadata=metadata, probe=probe)

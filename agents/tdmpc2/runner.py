@@ -154,9 +154,10 @@ class TdMpc2Runner:
         return (action + noise).clamp(-1, 1)
 
     # --- training ---
-    def _prepare(self) -> None:
+    def prepare(self) -> None:
         """The collector, the replay buffer and the logger, the first time training needs them (and the
-        demonstrations, read or rolled out before the collector resets the env, and pre-training)."""
+        demonstrations, read or rolled out before the collector resets the env, and the pre-training on
+        them). ``collect``, ``update`` and ``learn`` call it; call it first to look at the pre-trained model."""
         if self._collector is None and self.cfg.demos.enabled:
             self._make_buffer()
             self.demos = self._load_demos()
@@ -246,7 +247,7 @@ class TdMpc2Runner:
     def collect(self) -> None:
         """One iteration's experience: plan (or act at random during ``seed_iterations``) in every env,
         step them once and store the transitions."""
-        self._prepare()
+        self.prepare()
         self._collect(timed=False)
 
     def _collect(self, timed: bool) -> float:
@@ -264,7 +265,7 @@ class TdMpc2Runner:
     def update(self) -> dict[str, torch.Tensor]:
         """One iteration's ``updates_per_collect`` gradient steps, once the buffer is ready; their mean
         metrics as device scalars (no host sync)."""
-        self._prepare()
+        self.prepare()
         sums: dict[str, torch.Tensor] = {}
         if not self._can_update():
             return sums
@@ -285,7 +286,7 @@ class TdMpc2Runner:
         """Every ``log_interval`` iterations, one iteration is timed with device syncs (planning and
         update latency); the other metrics are means over the window since the last log."""
         cfg = self.cfg
-        self._prepare()
+        self.prepare()
         distributed.broadcast_module(self.model)
         distributed.broadcast_module(self.agent.q_scale)
         sums: dict[str, torch.Tensor] = {}
@@ -371,10 +372,15 @@ class TdMpc2Runner:
         self._act_planner = None
         self._buffer_ready = False
 
+    def frozen_policy(self) -> nn.Module:
+        """A CPU copy of the policy prior's mean action (normaliser and encoder inside), ``obs [B, D] ->
+        actions [B, A]`` on the ``obs_group`` (what ONNX exports): a snapshot that later updates leave alone."""
+        return _PriorPolicy(copy.deepcopy(self.model).cpu()).eval()
+
     def export_onnx(self, path: str | Path, metadata: dict | None = None, atol: float = 1e-5) -> float:
         """Write the policy prior's mean action (normaliser and encoder inside) to ONNX, input ``obs``
         ``[batch, obs_dim]``, output ``actions``; check it with onnxruntime and return the max error
         (raises above ``atol``). Planning is not exported: a deployed TD-MPC2 acts with its prior."""
-        policy = _PriorPolicy(copy.deepcopy(self.model).cpu()).eval()
+        policy = self.frozen_policy()
         probe = None if self._collector is None else self._collector.obs[self.cfg.obs_group][:64]
         return export_policy(policy, self.model.obs_dim, path, env=self.env, metadata=metadata, probe=probe, atol=atol)

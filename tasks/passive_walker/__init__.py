@@ -22,3 +22,12 @@ register_pipeline(
     quick_config=CONF_DIR / "pipeline" / "passive_walker_quick.yaml",
     description="FSM expert demos -> BC (4 losses) -> BC-seeded PPO [-> PPO from scratch], final evaluation, ONNX, sim2sim",
 )
+register_pipeline(
+    "passive_walker_offpolicy",
+    task="PassiveWalker",
+    run=f"{CURRICULUM}:run_offpolicy",
+    summarize=f"{CURRICULUM}:summarize_offpolicy",
+    config=CONF_DIR / "pipeline" / "passive_walker_offpolicy.yaml",
+    quick_config=CONF_DIR / "pipeline" / "passive_walker_offpolicy_quick.yaml",
+    description="FSM expert transitions -> SAC, MeanSAC, TD-MPC2, each seeded with them and from scratch; table, curves",
+)

@@ -1,8 +1,14 @@
-"""Expert demonstrations in the batched env: state-action pairs for behaviour cloning, and a gait log.
+"""Expert demonstrations in the batched env: state-action pairs for behaviour cloning, a gait log, and
+whole transitions for the off-policy runners.
 
 :func:`collect` drives every world with the FSM expert (the env's ``expert`` observation group) and
 records, per env step, the policy observation and the target the expert answered for it: the
 action that was applied, never a placeholder (the original code once stored zeros).
+
+:func:`fsm_expert` is the same expert as a ``policy(obs) -> action`` callable, the form the core's
+demonstrations take (:func:`locomimic.rl.demos.collect`); :func:`collect_transitions` records it as
+:class:`~locomimic.rl.demos.Demonstrations` (reward, next observation, episode ends: what SAC, MeanSAC and
+TD-MPC2 replay), the file ``agent.demos.source`` reads.
 """
 
 from __future__ import annotations
@@ -13,10 +19,32 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tensordict import TensorDict
+
+from locomimic.rl.demos import Demonstrations
+from locomimic.rl.demos import collect as collect_policy
 
 from locomimic.robots.passive_walker import ACTION_JOINT_NAMES, HIP, LEFT_KNEE, OBS_NAMES, RIGHT_KNEE, TORSO_PITCH, leg_pitch
 from locomimic.tasks.passive_walker.expert import FOOT_CONTACT_HEIGHT
 from locomimic.tasks.passive_walker.mdp import expert_action, foot_height
+
+TASK = "PassiveWalker"
+"""The registered name the demonstration files record."""
+
+
+def fsm_expert(obs: TensorDict) -> torch.Tensor:
+    """The FSM expert as a policy: its targets for the observed state (the env's ``expert`` group) [N, 3]."""
+    return obs["expert"]
+
+
+def collect_transitions(env, num_transitions: int, action_noise: tuple[float, ...] = (0.0, 0.0, 0.0),
+                        seed: int = 0) -> Demonstrations:  # fmt: skip
+    """The expert's transitions in every world of ``env``, ``ceil(num_transitions / num_envs)`` steps from a
+    reset; ``action_noise`` (std per joint) perturbs the executed targets, which are what is recorded (a
+    transition must be what the env did; see :func:`collect` for the BC labels, which stay clean)."""
+    generator = torch.Generator(device=env.device).manual_seed(seed)
+    return collect_policy(env, fsm_expert, num_transitions, task=TASK, source="fsm expert",
+                          action_noise=tuple(action_noise), generator=generator)  # fmt: skip
 
 
 @dataclass

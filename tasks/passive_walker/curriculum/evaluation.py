@@ -117,6 +117,15 @@ class _TrainView:
     def obs(self) -> TensorDict | None:
         return None if self._env.obs is None else self._env.obs[: self.num_envs]
 
+    @property
+    def record_final_obs(self) -> bool:
+        """The env's switch (an off-policy runner's collector sets it), not an attribute of the view."""
+        return self._env.record_final_obs
+
+    @record_final_obs.setter
+    def record_final_obs(self, value: bool) -> None:
+        self._env.record_final_obs = value
+
     def reset(self, seed: int | None = None):
         obs, extras = self._env.reset(seed)
         self._evals.on_reset()
@@ -158,8 +167,10 @@ class RideAlongEval:
         self._stats = _first_episodes(self.env)
         self._actors = [None] * len(self.groups)
 
-    def maybe_start(self, iteration: int, policy: torch.nn.Module) -> bool:
-        """Start an evaluation of ``policy`` (deterministic, frozen) if ``iteration`` is due and a group is free."""
+    def maybe_start(self, iteration: int, policy: torch.nn.Module | None = None,
+                    snapshot: Callable[[], Actor] | None = None) -> bool:  # fmt: skip
+        """Start an evaluation if ``iteration`` is due and a group is free: of an rsl-rl ``policy``
+        (deterministic, frozen), or of the actor ``snapshot()`` returns (a frozen copy, taken only then)."""
         if iteration % self.interval:
             return False
         self._collect_finished()
@@ -167,7 +178,7 @@ class RideAlongEval:
         if not free:
             return False
         g = free[0]
-        self._actors[g] = frozen_actor(policy)
+        self._actors[g] = frozen_actor(policy) if snapshot is None else snapshot()
         self._iteration[g] = iteration
         self._pending[g] = True
         self.env.episode_length_buf[self.groups[g]] = self.env.max_episode_length - 1  # time out at the next step
@@ -189,6 +200,8 @@ class RideAlongEval:
                 self._stats.start(mask)
                 self._pending[g] = False
         extras = {**extras, "time_outs": extras["time_outs"][:n]}
+        if "final_obs" in extras:  # an off-policy collector's true next observations
+            extras["final_obs"] = extras["final_obs"][:n]
         return obs[:n], reward[:n], terminated[:n], truncated[:n], extras
 
     def _collect_finished(self) -> None:
@@ -200,8 +213,14 @@ class RideAlongEval:
             self._actors[g] = None
         self.results.sort(key=lambda r: r[0])
 
-    def finish(self) -> list[tuple[int, WalkerEpisodes]]:
-        """The completed evaluations (running ones are dropped)."""
+    def finish(self, complete: bool = False) -> list[tuple[int, WalkerEpisodes]]:
+        """The completed evaluations; running ones are dropped, or with ``complete`` run to their end first
+        (the env steps on with zero actions in the training worlds, which no learner sees any more)."""
+        if complete:
+            running = [g for g, actor in enumerate(self._actors) if actor is not None]
+            zeros = torch.zeros(self.num_train, self.env.num_actions, device=self.env.device)
+            while any(self._pending[g] or bool(self._stats.recording[self.groups[g]].any()) for g in running):
+                self.step(zeros)
         self._collect_finished()
         return self.results
 

@@ -98,11 +98,11 @@ class PpoRun:
         return None if it is None else it * self.steps_per_iteration
 
 
-def eval_groups(env_cfg: PassiveWalkerEnvCfg, cfg: PpoStageCfg, rollout_steps: int) -> int:
-    """Groups needed so that a group is free every ``eval_interval`` iterations."""
+def eval_groups(env_cfg: PassiveWalkerEnvCfg, eval_interval: int, rollout_steps: int) -> int:
+    """Groups needed so that a group is free every ``eval_interval`` iterations of ``rollout_steps`` env steps."""
     episode_steps = math.ceil(env_cfg.episode_length_s / (env_cfg.sim.timestep * env_cfg.decimation))
     span = math.ceil((episode_steps + 1) / rollout_steps) + 1  # iterations one evaluation occupies
-    return math.ceil(span / cfg.eval_interval)
+    return math.ceil(span / eval_interval)
 
 
 def train_ppo(cfg: PpoStageCfg, bc_policy=None, log_dir: str | Path | None = None, device: str = "cpu",
@@ -112,7 +112,7 @@ def train_ppo(cfg: PpoStageCfg, bc_policy=None, log_dir: str | Path | None = Non
     agent = ppo_agent_cfg(cfg, bc_seeded)
     env_cfg = PassiveWalkerEnvCfg(seed=cfg.seed, episode_length_s=cfg.episode_length_s)
     env_cfg.rewards["progress"].weight = cfg.reward_scale
-    groups = eval_groups(env_cfg, cfg, agent["num_steps_per_env"])
+    groups = eval_groups(env_cfg, cfg.eval_interval, agent["num_steps_per_env"])
     env_cfg.scene.num_envs = cfg.num_envs + groups * cfg.eval_worlds
     torch.manual_seed(cfg.seed)
     env = ManagerBasedRlEnv(env_cfg, device=device)
