@@ -16,7 +16,7 @@ train:
   runners: [sac, meansac, tdmpc2]
   seeds: [0, 1, 2]
   num_envs: 32          # training worlds; one env step of all of them per iteration
-  iterations: 2000      # 64 000 env steps per run
+  iterations: 1500      # 48 000 env steps per run
   eval_worlds: 8
   eval_interval: 250    # a frozen deterministic snapshot walks one 10 s episode every this many iterations
 
@@ -24,7 +24,11 @@ agents:                 # over each agent's registered defaults, for both arms
   sac: &sac
     actor_hidden_dims: [96, 96]
     critic_hidden_dims: [256, 256]
+    actor_lr: 1.0e-3     # a clone of the gait needs about 4000 steps at 1e-3 (at 3e-4 it still falls after 2000)
+    critic_lr: 3.0e-4
+    policy_frequency: 1  # an actor step per critic step
     batch_size: 256
+    num_updates_per_iteration: 4
     buffer_capacity_per_env: 4000
     learning_starts: 10
     log_interval: 250
@@ -36,6 +40,7 @@ agents:                 # over each agent's registered defaults, for both arms
     mlp_dim: 128
     num_q: 2
     num_bins: 51
+    lr: 1.0e-3           # as SAC's actor (a cloned actor at 3e-4 still fell after 2000 steps)
     batch_size: 128
     updates_per_collect: 2
     buffer_size: 200000
@@ -45,15 +50,17 @@ agents:                 # over each agent's registered defaults, for both arms
     log_interval: 250
 
 seeded:                 # agent.demos of the seeded arm (its source is the demos stage's file)
-  sac: &demos
+  sac: &demos          # 4 updates per iteration: both weights reach 0 at iteration 1250 of 1500
     batch_fraction: 0.5
-    fraction_updates: 4000
-    bc_coef: 5.0
-    bc_updates: 4000
+    fraction_updates: 5000
+    bc_coef: 10.0
+    bc_updates: 5000
   meansac:
     <<: *demos
-  tdmpc2:
+  tdmpc2:              # 2 updates per iteration: 0 at iteration 1250 too
     <<: *demos
-    pretrain_updates: 500
+    fraction_updates: 2500
+    bc_updates: 2500
+    pretrain_updates: 1000
 
 final_eval_worlds: 8     # worlds per policy in the final 10 s deterministic evaluation
