@@ -50,17 +50,17 @@ agents:                 # over each agent's registered defaults, for both arms
     log_interval: 250
 
 seeded:                 # agent.demos of the seeded arm (its source is the demos stage's file)
-  sac: &demos          # 4 updates per iteration: both weights reach 0 at iteration 1250 of 1500
+  sac: &demos          # 4 updates per iteration: both weights reach 0 at the last of the 1500 iterations
     batch_fraction: 0.5
-    fraction_updates: 5000
-    bc_coef: 10.0
-    bc_updates: 5000
+    fraction_updates: 6000
+    bc_coef: 20.0        # 10 annealed to 0 at iteration 1250 never gave SAC a stable gait (seed 0)
+    bc_updates: 6000
   meansac:
     <<: *demos
-  tdmpc2:              # 2 updates per iteration: 0 at iteration 1250 too
+  tdmpc2:              # 2 updates per iteration: 0 at the last iteration too
     <<: *demos
-    fraction_updates: 2500
-    bc_updates: 2500
+    fraction_updates: 3000
+    bc_updates: 3000
     pretrain_updates: 1000
 
 final_eval_worlds: 8     # worlds per policy in the final 10 s deterministic evaluation

@@ -184,9 +184,12 @@ def run_offpolicy(cfg, out: Path) -> dict:
     for agent in cfg.train.runners:
         for seed in cfg.train.seeds:
             for path in (demos_path, None):
-                runs.append(train(cfg, agent, seed, path, out))
-                print(f"[offpolicy] {runs[-1].key}: first stable gait at {runs[-1].steps_to_stable} env steps, "
-                      f"{runs[-1].wall_s:.0f} s", flush=True)  # fmt: skip
+                run = train(cfg, agent, seed, path, out)
+                runs.append(run)
+                seen = "; ".join(f"{it * run.steps_per_iteration}: {s.summary()['falls']} fell, {s.summary()['episode_s']:.1f} s"
+                                 for it, s in run.evals)  # fmt: skip
+                print(f"[offpolicy] {run.key}: first stable gait at {run.steps_to_stable} env steps, {run.wall_s:.0f} s "
+                      f"(evaluations at env steps {seen})", flush=True)  # fmt: skip
     timing["train"] = round(time.perf_counter() - t0 - sum(timing.values()), 1)
     final = stage_final(cfg, runs)
     rows = table(runs, final, out)
