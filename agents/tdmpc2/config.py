@@ -7,9 +7,10 @@ MPPI planning, as in the report.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
+from locomimic.rl.demo_config import DemosCfg
 from locomimic.utils.config import DictConfigMixin
 from locomimic.utils.validation import check_config, check_rules
 
@@ -113,6 +114,13 @@ class TdMpc2Cfg(DictConfigMixin):
     explore_noise: float = 0.3
     """Half-width of that uniform action noise."""
 
+    # --- demonstrations ---
+    demos: DemosCfg = field(default_factory=DemosCfg)
+    """Demonstrations (:class:`~locomimic.rl.demo_config.DemosCfg`, :mod:`locomimic.rl.demo_mixing`): a
+    pre-filled replay buffer, an annealed share of every batch of windows, an annealed behaviour-cloning
+    term on the policy prior and ``demos.pretrain_updates`` world-model updates on them before the first
+    env step; off unless ``demos.source``."""
+
     # --- bookkeeping ---
     seed: int = 0
     """Seed of network initialisation, planning noise and replay sampling."""
@@ -122,6 +130,7 @@ class TdMpc2Cfg(DictConfigMixin):
     """Write ``model_<iteration>.pt`` every this many iterations (and at the end of ``learn``)."""
 
     def __post_init__(self) -> None:
+        self.demos = DemosCfg.coerce(self.demos)
         check_config(self, "agent")  # every number finite, every int an integer
         checks = {
             **{f"{n} >= 1": getattr(self, n) >= 1 for n in ("latent_dim", "enc_dim", "mlp_dim", "simnorm_dim")},
