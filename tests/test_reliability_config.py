@@ -124,7 +124,8 @@ def test_a_size_that_does_not_fit_is_refused_with_the_estimate_and_the_size_that
     assert found, err
     need_tb, world_kb, free_gb, fit = (float(g) for g in found.groups())
     assert math.isclose(need_tb * 1e12, 1e8 * world_kb * 1e3, rel_tol=0.01)
-    assert 0.9 * free_gb * 1e9 / (world_kb * 1e3) <= fit <= free_gb * 1e9 / (world_kb * 1e3)
+    # the message rounds the free memory and a world's bytes to 3 digits: the bound allows that rounding
+    assert 0.9 * free_gb * 1e9 / (world_kb * 1e3) <= fit <= 1.02 * free_gb * 1e9 / (world_kb * 1e3)
     assert not run_folders(tmp_path)
 
 

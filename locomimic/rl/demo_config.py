@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from locomimic.utils.config import ConfigError, DictConfigMixin
+from locomimic.utils.validation import check_rules
 
 
 @dataclass(kw_only=True)
@@ -46,7 +47,7 @@ class DemosCfg(DictConfigMixin):
     step (beta at its update-0 value); SAC and MeanSAC refuse a nonzero value."""
 
     def __post_init__(self) -> None:
-        self._check({
+        check_rules(self, {
             "num_transitions >= 0": self.num_transitions >= 0,
             "action_noise >= 0": self.action_noise >= 0,
             "0 <= batch_fraction <= 1": 0 <= self.batch_fraction <= 1,
@@ -56,7 +57,7 @@ class DemosCfg(DictConfigMixin):
             "pretrain_updates >= 0": self.pretrain_updates >= 0,
             "fraction_schedule 'linear' or 'exponential'": self.fraction_schedule in ("linear", "exponential"),
             "bc_schedule 'linear' or 'exponential'": self.bc_schedule in ("linear", "exponential"),
-        })  # fmt: skip
+        }, "agent.demos")  # fmt: skip
         if not self.source and (self.bc_coef > 0 or self.pretrain_updates > 0):
             raise ConfigError("demos: bc_coef and pretrain_updates need demonstrations: set demos.source")
 
