@@ -34,3 +34,19 @@ def test_track_yields_every_item_and_ends_full(capsys):
     assert list(track(["a", "b", "c"], "convert", unit="clip")) == ["a", "b", "c"]
     err = capsys.readouterr().err  # bars go to stderr: stdout keeps the results
     assert "convert: 100%" in err and "3/3 clips" in err
+
+
+def test_the_walker_pipeline_stages_show_a_bar(capsys):
+    """BC (like the demos and evaluation stages) reports its progress on stderr while it trains."""
+    import numpy as np
+
+    from locomimic.tasks.passive_walker.curriculum.bc import BcCfg, train_bc
+    from locomimic.tasks.passive_walker.curriculum.demos import Demos
+
+    rng = np.random.default_rng(0)
+    m = 64
+    demos = Demos(obs=rng.normal(size=(m, 11)).astype(np.float32), actions=rng.normal(size=(m, 3)).astype(np.float32),
+                  world=np.zeros(m, dtype=int), step=np.arange(m), done=np.zeros(m, dtype=bool), step_dt=0.02)
+    train_bc(demos, demos, "mse", BcCfg(epochs=3, batch_size=32, hidden_dims=(8,)))
+    err = capsys.readouterr().err
+    assert "BC (mse)" in err and "3/3" in err

@@ -24,6 +24,7 @@ from torch import nn
 
 from locomimic.rl import load_checkpoint, save_checkpoint
 from locomimic.tasks.passive_walker.curriculum.demos import Demos
+from locomimic.utils.progress import track
 
 HUBER_DELTA = 0.05
 """Huber threshold [rad / m]: quadratic below, linear above."""
@@ -122,7 +123,7 @@ def train_bc(train: Demos, heldout: Demos, loss: str, cfg: BcCfg | None = None) 
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs * steps_per_epoch)
     result = BcResult(loss, policy, heldout_mse=[heldout_mse(policy, heldout)])
     t0 = time.perf_counter()
-    for _ in range(cfg.epochs):
+    for _ in track(range(cfg.epochs), f"BC ({loss})", unit="epoch"):
         perm = torch.randperm(len(obs))
         total = 0.0
         for i in range(steps_per_epoch):

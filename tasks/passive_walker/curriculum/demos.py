@@ -23,10 +23,10 @@ from tensordict import TensorDict
 
 from locomimic.rl.demos import Demonstrations
 from locomimic.rl.demos import collect as collect_policy
-
 from locomimic.robots.passive_walker import ACTION_JOINT_NAMES, HIP, LEFT_KNEE, OBS_NAMES, RIGHT_KNEE, TORSO_PITCH, leg_pitch
 from locomimic.tasks.passive_walker.expert import FOOT_CONTACT_HEIGHT
 from locomimic.tasks.passive_walker.mdp import expert_action, foot_height
+from locomimic.utils.progress import track
 
 TASK = "PassiveWalker"
 """The registered name the demonstration files record."""
@@ -115,7 +115,7 @@ def collect(
     w = log_world
     keys = ("x", "z", "x_vel", "com", "joint_pos", "foot_height")
     log = {k: torch.zeros(steps, *s, device=dev) for k, s in zip(keys, ((), (), (), (2,), (7,), (2,)))}
-    for k in range(steps):
+    for k in track(range(steps), "expert demos", unit="step"):
         action = expert_action(env).clone()
         obs[k] = env.obs["policy"]
         actions[k] = action

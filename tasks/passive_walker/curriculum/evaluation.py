@@ -23,6 +23,7 @@ import torch
 from tensordict import TensorDict
 
 from locomimic.rl import EpisodeStats
+from locomimic.utils.progress import track
 
 Actor = Callable[[TensorDict], torch.Tensor]
 
@@ -84,7 +85,7 @@ def evaluate(env, actors: dict[str, Actor], seed: int = 0, on_step: Callable | N
     stats.start(torch.ones(n, dtype=torch.bool, device=env.device))
     scale = progress_weight(env)
     with torch.inference_mode():
-        for _ in range(env.max_episode_length):
+        for _ in track(range(env.max_episode_length), "evaluation", unit="step"):
             action = torch.cat([actor(obs[i * w : (i + 1) * w]) for i, actor in enumerate(actors.values())])
             obs, reward, terminated, truncated, _ = env.step(action)
             stats.update(reward / scale, terminated | truncated, terminated)
