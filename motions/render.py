@@ -20,9 +20,8 @@ import numpy as np
 
 from locomimic.motions.formats import MotionClip, load_npz
 from locomimic.utils.files import atomic_path
-from locomimic.utils.gl import offscreen_renderer
+from locomimic.utils.gl import GHOST_RGBA, offscreen_renderer
 
-GHOST_RGBA = (0.35, 0.65, 1.0, 0.35)
 GHOST_PREFIX = "ghost/"
 CAMERA_DISTANCE = 2.8
 CAMERA_AZIMUTH = 135.0

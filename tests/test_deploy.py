@@ -269,3 +269,33 @@ def test_the_deploy_path_imports_neither_torch_nor_warp(walker):
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     assert "episode" in result.stdout
+
+
+def test_the_sim2sim_video_draws_the_reference_as_a_ghost(tracking, tmp_path):
+    """With --motion the video shows the reference beside the robot, tinted as play's ghost (a reference
+    lagging the robot: the frames differ from a video without it only by ghost-blue pixels)."""
+    import imageio.v3 as iio
+
+    from locomimic.deploy.sim2sim import _Recorder
+    from locomimic.utils.gl import GHOST_RGBA, gl_backend
+
+    try:
+        gl_backend()
+    except RuntimeError as e:
+        pytest.skip(str(e))
+    env, g1 = tracking
+    deploy = Sim2Sim(g1, motion=_clip(env))
+    state = deploy.start()
+    later = deploy.reference.at_step(40)  # a pose away from the robot's: the ghost is visible beside it
+    videos = {}
+    for name, reference in (("robot", None), ("ghost", later)):
+        videos[name] = tmp_path / f"{name}.mp4"
+        with _Recorder(deploy.robot, videos[name], width=160, height=120) as recorder:
+            recorder.frame(0, reference)
+    robot, ghost = (iio.imread(videos[n])[0].astype(float) for n in ("robot", "ghost"))
+    changed = np.abs(ghost - robot).sum(-1) > 30
+    assert changed.mean() > 0.002, "no ghost drawn"
+    tint = ghost[changed].mean(0)
+    assert tint[2] > tint[0], f"the changed pixels are not ghost-blue: {tint}"  # GHOST_RGBA is blue
+    assert GHOST_RGBA[2] > GHOST_RGBA[0]
+    assert state.reference is not None

@@ -141,6 +141,17 @@ class DeployRobot:
         d.qpos[self._model_qpos_adr], d.qvel[self._model_dof_adr] = joint_pos, joint_vel
         mujoco.mj_forward(self.model, d)
 
+    def reference_qpos(self, frame) -> np.ndarray:
+        """``qpos`` of the robot posed as a reference :class:`~locomimic.deploy.motion.MotionFrame` (its root body's
+        pose and the joints), e.g. to draw the reference beside the robot."""
+        qpos = self.data.qpos.copy()
+        if self.is_floating:
+            root = frame.index(self.model.body(self.root_body_id).name)
+            a = self._root_qpos
+            qpos[a : a + 3], qpos[a + 3 : a + 7] = frame.body_pos_w[root], frame.body_quat_w[root]
+        qpos[self._model_qpos_adr] = frame.joint_pos
+        return qpos
+
     def pd_targets(self, action: np.ndarray) -> np.ndarray:
         """``default_joint_pos + action_scale * clip(action)`` [rad or m], ``[J]``."""
         return self.default_joint_pos + self.action_scale * np.clip(action, self.action_min, self.action_max)

@@ -24,7 +24,7 @@ import numpy as np
 
 from locomimic.deploy.metadata import MetadataError, open_policy
 from locomimic.deploy.metrics import ERROR_UNITS, FallDetector, TrackingErrors
-from locomimic.deploy.motion import BakedReference, ClipReference, MotionReference
+from locomimic.deploy.motion import BakedReference, ClipReference, MotionFrame, MotionReference
 from locomimic.deploy.observations import DeployState, ObservationBuilder
 from locomimic.deploy.robot import DeployRobot
 from locomimic.utils.config import ConfigError
@@ -126,7 +126,7 @@ class Sim2Sim:
                 if self.tracking_errors is not None:
                     errors.append(self.tracking_errors(state))
                 if recorder is not None:
-                    recorder.frame(k)
+                    recorder.frame(k, state.reference)
                 fell = self.falls(state)
                 if fell:
                     ended_by = fell[0]
@@ -189,28 +189,42 @@ def format_report(r: dict[str, Any]) -> str:
 
 
 class _Recorder:
-    """An MP4 of the episode at ``path``, a side view following the robot's root (at most 50 frames a second);
-    a context manager that closes it."""
+    """An MP4 of the episode at ``path``, a side view following the robot's root (at most 50 frames a second),
+    with the reference drawn beside the robot as a translucent ghost (tracking); a context manager that closes it."""
 
     def __init__(self, robot: DeployRobot, path: Path, width: int = 640, height: int = 480):
         import imageio.v2 as imageio
         import mujoco
 
-        from locomimic.utils.gl import gl_backend
+        from locomimic.utils.gl import gl_backend, offscreen_renderer
 
         gl_backend()
         self.robot = robot
         self.every = max(1, int(round(0.02 / robot.step_dt)))
-        self.renderer = mujoco.Renderer(robot.model, height, width)
+        self.renderer = offscreen_renderer(robot.model, width, height)
         self.camera = mujoco.MjvCamera()
         self.camera.distance, self.camera.azimuth, self.camera.elevation = 3.5, 90.0, -10.0
+        self.ghost = mujoco.MjData(robot.model)  # the reference's pose, drawn, never simulated
+        self._option, self._perturb = mujoco.MjvOption(), mujoco.MjvPerturb()
         self.writer = imageio.get_writer(str(path), fps=1.0 / (robot.step_dt * self.every), macro_block_size=1)
 
-    def frame(self, step: int) -> None:
+    def frame(self, step: int, reference: MotionFrame | None = None) -> None:
+        import mujoco
+
+        from locomimic.utils.gl import GHOST_RGBA
+
         if step % self.every:
             return
         self.camera.lookat[:] = self.robot.root_pos_w
         self.renderer.update_scene(self.robot.data, self.camera)
+        if reference is not None:  # the moving bodies of a second pose, added to the scene and tinted
+            model, scene = self.robot.model, self.renderer.scene
+            self.ghost.qpos[:] = self.robot.reference_qpos(reference)
+            mujoco.mj_kinematics(model, self.ghost)
+            first = scene.ngeom
+            mujoco.mjv_addGeoms(model, self.ghost, self._option, self._perturb, mujoco.mjtCatBit.mjCAT_DYNAMIC, scene)
+            for i in range(first, scene.ngeom):
+                scene.geoms[i].rgba[:] = GHOST_RGBA
         self.writer.append_data(self.renderer.render())
 
     def __enter__(self) -> _Recorder:

@@ -9,8 +9,6 @@ import tempfile
 from pathlib import Path
 from typing import Any, Callable
 
-import numpy as np
-
 
 class ConfigError(ValueError):
     """A wrong key, value or input file, named in the message; the commands print it as one line, no traceback."""
@@ -85,8 +83,8 @@ def cfg_to_dict(obj: Any) -> Any:
         return f"{getattr(obj, '__module__', '?')}.{getattr(obj, '__qualname__', repr(obj))}"
     if isinstance(obj, str) or obj is None:
         return obj
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
+    if isinstance(obj, bool) or ("numpy" in sys.modules and isinstance(obj, sys.modules["numpy"].bool_)):
+        return bool(obj)  # (a numpy scalar exists only where numpy is imported: this module does not import it)
     if isinstance(obj, (numbers.Integral, numbers.Real)):  # numpy scalars as Python numbers: YAML writes no np.float64
         return int(obj) if isinstance(obj, numbers.Integral) else float(obj)
     return repr(obj)

@@ -20,6 +20,8 @@ import subprocess
 import sys
 
 HEADLESS_BACKENDS = ("egl", "osmesa")
+GHOST_RGBA = (0.35, 0.65, 1.0, 0.35)
+"""The colour of a reference drawn beside the robot (a translucent blue copy): play, sim2sim, motion videos."""
 MULTISAMPLES = 0
 """MSAA samples of the offscreen buffer (MuJoCo's default 4 triples the cost of a frame in software)."""
 SHADOWS = False

@@ -31,6 +31,7 @@ from locomimic.robots.unitree_g1 import ACTION_SCALE, FOOT_GEOM_NAMES, G1_ENTITY
 from locomimic.scene import EntityCfg, InitialStateCfg, SceneCfg
 from locomimic.sim import SimulationCfg
 from locomimic.tasks.tracking import mdp as tmdp
+from locomimic.utils.gl import GHOST_RGBA
 
 COMMAND = "motion"
 END_EFFECTOR_BODY_NAMES = (
@@ -213,7 +214,6 @@ def tracking_no_state_estimation_cfg() -> TrackingEnvCfg:
 
 
 # ---------------------------------------------------------------------- play: the reference as a ghost
-GHOST_RGBA = (0.35, 0.65, 1.0, 0.35)
 
 
 def ghost_spec() -> mujoco.MjSpec:
