@@ -147,8 +147,17 @@ def convert_csv(in_path: str | Path, out_path: str | Path, input_fps: float = 30
     ``model`` defaults to the project's G1 and may be any model that has those joints and a free root.
     """
     root_pos, root_quat, joint_pos = load_csv(in_path)
-    root_pos, root_quat, joint_pos = resample(root_pos, root_quat, joint_pos, input_fps, output_fps)
     model = model if model is not None else g1_model(with_actuators=False)
+    return save_g1_qpos_clip(model, root_pos, root_quat, joint_pos, input_fps, output_fps, in_path, out_path,
+                             progress)
+
+
+def save_g1_qpos_clip(model: mujoco.MjModel, root_pos: np.ndarray, root_quat: np.ndarray, joint_pos: np.ndarray,
+                      input_fps: float, output_fps: float, in_path: str | Path, out_path: str | Path,
+                      progress: bool = False) -> MotionClip:
+    """A G1 motion read from another tool's file (root pose, joints in the G1 order) -> resampled to
+    ``output_fps``, bodies by forward kinematics, saved as the project's NPZ; errors name ``in_path``."""
+    root_pos, root_quat, joint_pos = resample(root_pos, root_quat, joint_pos, input_fps, output_fps)
     try:
         clip = clip_from_qpos(model, root_pos, root_quat, joint_pos, output_fps, joint_names=JOINT_NAMES,
                               progress=progress)

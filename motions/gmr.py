@@ -328,8 +328,7 @@ def convert_gmr(in_path: str | Path, out_path: str | Path, output_fps: float = 5
         raise MotionFormatError(f"{in_path}: --input-fps {input_fps:g} contradicts the file's fps {motion.fps:g} "
                                 f"(a GMR file states its rate: leave --input-fps out)")
     # imported once the file is read: a bad file is refused before torch and the model load
-    from locomimic.motions.convert import clip_from_qpos, resample
-    from locomimic.motions.formats import save_npz
+    from locomimic.motions.convert import save_g1_qpos_clip
     from locomimic.robots.unitree_g1 import JOINT_NAMES, g1_model
 
     if error := joint_count_error(motion, JOINT_NAMES):
@@ -337,15 +336,8 @@ def convert_gmr(in_path: str | Path, out_path: str | Path, output_fps: float = 5
     model = model if model is not None else g1_model(with_actuators=False)
     if check and (result := check_local_body_pos(motion, model, JOINT_NAMES)) is not None and not result.passed:
         raise MotionFormatError(result.failure(motion.source))
-    root_pos, root_quat, joint_pos = resample(motion.root_pos, motion.root_quat, motion.joint_pos, motion.fps,
-                                              output_fps)
-    try:
-        clip = clip_from_qpos(model, root_pos, root_quat, joint_pos, output_fps, joint_names=JOINT_NAMES,
-                              progress=progress)
-    except ValueError as e:
-        raise MotionFormatError(f"{in_path}: {e}") from e
-    save_npz(clip, out_path)
-    return clip
+    return save_g1_qpos_clip(model, motion.root_pos, motion.root_quat, motion.joint_pos, motion.fps, output_fps,
+                             in_path, out_path, progress)
 
 
 def describe_gmr(path: str | Path, quat_order: str = "xyzw", check: bool = True) -> tuple[list[str], str]:
