@@ -51,14 +51,17 @@ def reset_root_state_uniform(
     pose_range: dict[str, tuple[float, float]] | None = None,
     velocity_range: dict[str, tuple[float, float]] | None = None,
     entity_cfg: SceneEntityCfg = _ROBOT,
+    origins: torch.Tensor | None = None,
 ) -> None:
-    """Default root pose offset by uniform ``x, y, z, roll, pitch, yaw`` and a uniform velocity."""
+    """Default root pose offset by uniform ``x, y, z, roll, pitch, yaw`` and a uniform velocity; ``origins``
+    ``[N, 3]`` (e.g. each world's tile on a terrain) shift the positions."""
     data = env.scene[entity_cfg.name].data
     n, dev = env.num_envs, env.device
     pose = uniform_vec(pose_range or {}, ("x", "y", "z", "roll", "pitch", "yaw"), n, dev)
     vel = uniform_vec(velocity_range or {}, ("x", "y", "z", "roll", "pitch", "yaw"), n, dev)
     quat = lm.quat_mul(lm.quat_from_rotvec(_euler_rotvec(pose[:, 3:])), data.default_root_quat)
-    data.write_root_state(data.default_root_pos + pose[:, :3], quat, vel[:, :3], vel[:, 3:], env_mask)
+    pos = data.default_root_pos + pose[:, :3] + (0.0 if origins is None else origins)
+    data.write_root_state(pos, quat, vel[:, :3], vel[:, 3:], env_mask)
 
 
 def _euler_rotvec(rpy: torch.Tensor) -> torch.Tensor:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import torch
 
-from locomimic.mdp.events import _euler_rotvec, uniform_vec
+from locomimic.mdp.events import reset_root_state_uniform
 from locomimic.scene import SceneEntityCfg
 from locomimic.utils import math as lm
 
@@ -24,13 +24,8 @@ def reset_root_state_on_terrain(
     entity_cfg: SceneEntityCfg = _ROBOT,
 ) -> None:
     """:func:`reset_root_state_uniform` shifted to the world's origin on its tile (``Scene.terrain_origins``)."""
-    data = env.scene[entity_cfg.name].data
-    n, dev = env.num_envs, env.device
-    origins = env.scene.terrain_origins(dev).env_origins  # [N, 3]
-    pose = uniform_vec(pose_range or {}, ("x", "y", "z", "roll", "pitch", "yaw"), n, dev)
-    vel = uniform_vec(velocity_range or {}, ("x", "y", "z", "roll", "pitch", "yaw"), n, dev)
-    quat = lm.quat_mul(lm.quat_from_rotvec(_euler_rotvec(pose[:, 3:])), data.default_root_quat)
-    data.write_root_state(data.default_root_pos + origins + pose[:, :3], quat, vel[:, :3], vel[:, 3:], env_mask)
+    origins = env.scene.terrain_origins(env.device).env_origins  # [N, 3]
+    reset_root_state_uniform(env, env_mask, pose_range, velocity_range, entity_cfg, origins=origins)
 
 
 def terrain_levels_vel(
