@@ -141,7 +141,9 @@ def stage_final(cfg, runs: list[OffPolicyRun]) -> dict[str, dict]:
     return {k: v.summary() for k, v in evaluate(env, actors, seed=cfg.seed + 1000).items()}
 
 
-def table(runs: list[OffPolicyRun], final: dict, out: Path) -> list[dict]:
+def table(runs: list[OffPolicyRun], final: dict, out: Path, end_steps: int) -> list[dict]:
+    """``offpolicy_table.md`` and one figure per runner (the ride-along evaluations, then the final one at
+    ``end_steps``); returns the rows."""
     rows = []
     for agent in dict.fromkeys(r.agent for r in runs):
         for seeded in (True, False):
@@ -162,16 +164,21 @@ def table(runs: list[OffPolicyRun], final: dict, out: Path) -> list[dict]:
                 "falls": f"{sum(f['falls'] for f in finals)} / {sum(f['worlds'] for f in finals)}",
                 "wall_s": round(float(np.mean([r.wall_s for r in arm])), 1),
             })  # fmt: skip
-        curves = {f"{'seeded' if r.seeded else 'scratch'}-seed{r.seed}": [
-            (it * r.steps_per_iteration, s.summary()["progress_per_step"], float(s.fell.float().mean())) for it, s in r.evals]
-            for r in runs if r.agent == agent}  # fmt: skip
-        plot_ppo_curves(curves, out / f"offpolicy_curves_{agent}.png")
+        plot_ppo_curves({f"{'seeded' if r.seeded else 'scratch'}-seed{r.seed}": curve(r, final[r.key], end_steps)
+                         for r in runs if r.agent == agent}, out / f"offpolicy_curves_{agent}.png")  # fmt: skip
     note = ("Stable gait: every ride-along evaluation world walks the full episode without a fall (deterministic "
             "snapshot). Env steps: training steps (the expert's demonstrations are not counted). Progress / step: "
             "distance over the steps of a full episode. ± std: over seeds, or over evaluation worlds when there "
             "is one seed. Final falls: over all seeds' evaluation worlds.\n\n")  # fmt: skip
     (out / "offpolicy_table.md").write_text(note + markdown_table(rows, TABLE_COLUMNS))
     return rows
+
+
+def curve(run: OffPolicyRun, final: dict, end_steps: int) -> list[tuple[float, float, float]]:
+    """``(env steps, progress per step, fall fraction)`` of every evaluation of ``run``, the final one last."""
+    points = [(it * run.steps_per_iteration, s.summary()["progress_per_step"], float(s.fell.float().mean()))
+              for it, s in run.evals]  # fmt: skip
+    return points + [(end_steps, final["progress_per_step"], final["falls"] / final["worlds"])]
 
 
 def run_offpolicy(cfg, out: Path) -> dict:
@@ -192,7 +199,7 @@ def run_offpolicy(cfg, out: Path) -> dict:
                       f"(evaluations at env steps {seen})", flush=True)  # fmt: skip
     timing["train"] = round(time.perf_counter() - t0 - sum(timing.values()), 1)
     final = stage_final(cfg, runs)
-    rows = table(runs, final, out)
+    rows = table(runs, final, out, int(cfg.train.iterations * cfg.train.num_envs))
     columns = {"policy": "Policy", "falls": "Falls", "episode_s": "Episode [s]", "distance_m": "Distance [m]",
                "progress_per_step": "Progress / step [m]"}  # fmt: skip
     (out / "offpolicy_final_eval.md").write_text(markdown_table([{"policy": k, **v} for k, v in final.items()], columns))
