@@ -1,8 +1,8 @@
 """Demonstrations off (no source, beta = 0) leave every off-policy runner's updates bitwise as they were.
 
 The digests in ``tests/data/offpolicy_updates.json`` were recorded from the code *before* demonstrations
-existed (commit "tests: golden digests of the off-policy updates"), with ``python
-tests/test_offpolicy_unchanged.py --record``: a SHA-256 over every parameter, buffer and optimizer
+existed (commit a0a34dc, "tests: golden digests of the SAC, MeanSAC and TD-MPC2 updates ..."), with
+``python tests/test_offpolicy_unchanged.py --record``: a SHA-256 over every parameter, buffer and optimizer
 tensor after a short ``learn`` on the point-mass toy env, one thread, CPU. Float results depend on the
 torch build and the CPU, so the digests are compared only where they were recorded (same torch
 version and machine); elsewhere that check skips, naming why, and the second check below still runs:
