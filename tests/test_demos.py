@@ -106,8 +106,9 @@ def test_the_runner_refuses_a_file_of_another_width_before_training(tmp_path):
             super().__init__(*a, **k)
             self.observation_dims = {"policy": 6, "critic": 9}
 
+    runner = SacRunner(WiderCritic(4), cfg, logger_backend="none")  # eval / play / export read no demonstrations
     with pytest.raises(ConfigError, match="'critic' is 8 wide, expected 9"):
-        SacRunner(WiderCritic(4), cfg, logger_backend="none")
+        runner.prepare()  # the first collect / update / learn, before any training step
 
 
 def test_demos_config_names_an_unknown_key_and_needs_a_source_for_bc():
@@ -213,6 +214,8 @@ def test_sac_runner_logs_the_annealed_share_and_beta(tmp_path):
     cfg = SacCfg(**SAC_SMALL, demos={"source": str(path), "batch_fraction": 0.5, "fraction_updates": 8,
                                      "bc_coef": 1.0, "bc_updates": 8})  # fmt: skip
     runner = SacRunner(PointMassEnv(4, seed=0, max_episode_length=20), cfg, logger_backend="none")
+    assert runner.buffer.steps_per_env == 0, "a rebuilt runner (eval, play, export) reads no demonstrations"
+    runner.prepare()  # what the first collect / update / learn does
     assert runner.buffer.steps_per_env == 50, "pre-filled: 200 transitions over 4 envs"
     runner.collect()
     first = {k: float(v) for k, v in runner.update().items()}  # updates 0..3: updates begin at once

@@ -86,9 +86,8 @@ class SacRunner:
         self._warmup_steps = max(1, min(cfg.learning_starts * cfg.num_steps_per_iteration, cfg.buffer_capacity_per_env))
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
         self.demos: DemoMixer | None = None
-        """The demonstrations and their schedules; None without ``demos.source``."""
-        if cfg.demos.enabled:
-            self.demos = self._load_demos([cfg.actor_obs_group, critic_group])
+        """The demonstrations and their schedules, read by :meth:`prepare`; None without ``demos.source``."""
+        self._demo_groups = [cfg.actor_obs_group, critic_group]
         self.collector = Collector(env)
         self.logger = MetricLogger(self.log_dir, backend=logger_backend, config=cfg.to_dict(), project=project)
         self.current_iteration = 0
@@ -100,8 +99,16 @@ class SacRunner:
                 flush=True,
             )
 
+    def prepare(self) -> None:
+        """What training needs before its first step and a rebuilt run (eval, play, export) does not: the
+        demonstrations, read or rolled out in the env (the collector then starts from a fresh reset), and the
+        buffer pre-filled with them. ``collect``, ``update`` and ``learn`` call it; it runs once."""
+        if self.demos is None and self.cfg.demos.enabled:
+            self.demos = self._load_demos(self._demo_groups)
+            self.collector = Collector(self.env)
+
     def _load_demos(self, groups: list[str]) -> DemoMixer:
-        """Read (or roll out in the env, before its collector resets it) the demonstrations, pre-fill the buffer."""
+        """Read (or roll out in the env) the demonstrations, pre-fill the buffer."""
         d = self.cfg.demos
         groups = list(dict.fromkeys(groups))
         spec = DemoSpec(d.task, {g: self.env.observation_dims[g] for g in groups}, int(self.env.num_actions),
@@ -125,6 +132,7 @@ class SacRunner:
     def collect(self) -> None:
         """One iteration's experience: ``num_steps_per_iteration`` batched steps of every env into the
         replay buffer; uniform random actions during the first ``learning_starts`` iterations."""
+        self.prepare()
         for _ in range(self.cfg.num_steps_per_iteration):
             if self.current_iteration < self.cfg.learning_starts:
                 action = self._random_action()
@@ -134,12 +142,14 @@ class SacRunner:
             self.alg.observe(transition.obs)
             self.buffer.add(transition)
 
-    def update(self) -> dict[str, torch.Tensor]:
+    def update(self) -> dict[str, torch.Tensor | float]:
         """One iteration's gradient steps (none until the buffer holds ``learning_starts`` iterations);
-        their mean metrics as device scalars (no host sync)."""
+        their mean metrics as device scalars (no host sync), the demonstrations' schedules as floats."""
+        self.prepare()
         if self.buffer.steps_per_env < self._warmup_steps:
             return {}
         per_key: dict[str, list[torch.Tensor]] = defaultdict(list)
+        first = self.alg.num_critic_updates
         for _ in range(self.cfg.num_updates_per_iteration):
             if self.demos is None:
                 metrics = self.alg.update(self.buffer.sample(self.cfg.batch_size, self.generator), self.generator)
@@ -147,10 +157,12 @@ class SacRunner:
                 u = self.alg.num_critic_updates
                 batch, bc, beta = self.demos.sample(u, self.buffer, self.generator)
                 metrics = self.alg.update(batch, self.generator, bc, beta)
-                metrics |= {k: torch.tensor(v, device=self.device) for k, v in self.demos.metrics(u).items()}
             for key, value in metrics.items():
                 per_key[key].append(value)
-        return {key: torch.stack(values).mean() for key, values in per_key.items()}
+        out: dict[str, torch.Tensor | float] = {key: torch.stack(values).mean() for key, values in per_key.items()}
+        if self.demos is not None and out:  # the schedules over these updates, host floats (no device work)
+            out |= self.demos.metrics(range(first, self.alg.num_critic_updates))
+        return out
 
     def first_update_iteration(self, done: int) -> int | None:
         """The iteration (counted from 1, as the console does) of the first update, after ``done``
@@ -254,12 +266,13 @@ class SacRunner:
 
 
 def _to_floats(metrics: dict[str, torch.Tensor | float], device: torch.device) -> dict[str, float]:
-    """Scalar tensors to floats with a single device-to-host copy."""
-    if not metrics:
-        return {}
-    scalars = [torch.as_tensor(v, dtype=torch.float32, device=device).reshape(()) for v in metrics.values()]
-    stacked = torch.stack(scalars)
-    return dict(zip(metrics.keys(), stacked.tolist()))
+    """Scalar tensors to floats with a single device-to-host copy; host numbers as they are."""
+    tensors = {k: v for k, v in metrics.items() if isinstance(v, torch.Tensor)}
+    out = {k: float(v) for k, v in metrics.items() if k not in tensors}
+    if tensors:
+        stacked = torch.stack([v.to(device=device, dtype=torch.float32).reshape(()) for v in tensors.values()])
+        out |= dict(zip(tensors.keys(), stacked.tolist()))
+    return out
 
 
 class _EpisodeWindow:

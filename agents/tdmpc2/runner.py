@@ -276,7 +276,6 @@ class TdMpc2Runner:
                 u = self.num_updates
                 batch, bc, beta = self.demos.sample_windows(u, self.buffer)
                 metrics = self.agent.update(batch, bc, beta)
-                metrics |= {k: torch.tensor(v, device=self.device) for k, v in self.demos.metrics(u).items()}
             self.num_updates += 1
             for k, v in metrics.items():
                 sums[k] = sums[k] + v if k in sums else v
@@ -308,6 +307,9 @@ class TdMpc2Runner:
                 continue
             means = torch.stack(list(sums.values())).div(updated_iters).tolist() if sums else []  # one host sync
             metrics = dict(zip(sums.keys(), means))
+            if self.demos is not None and updated_iters:  # the schedules over the window's updates (host floats)
+                metrics |= self.demos.metrics(range(self.num_updates - updated_iters * cfg.updates_per_collect,
+                                                    self.num_updates))
             metrics.update(self._collector.stats.pop())
             metrics["perf/steps_per_s"] = window_iters * self.num_envs / (time.perf_counter() - window_start)
             metrics["perf/collect_ms"] = (t1 - t0) * 1e3  # planning + env step + buffer write

@@ -74,8 +74,7 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str, resume: tuple[
     from locomimic.cli.run_folders import new_run_dir
     from locomimic.envs import ManagerBasedRlEnv
     from locomimic.rl import distributed
-    from locomimic.utils import signals
-    from locomimic.utils.config import cfg_to_dict
+    from locomimic.utils.config import ConfigError, cfg_to_dict
     from locomimic.utils.files import write_text_atomic
 
     main = distributed.is_main_process()
@@ -121,6 +120,10 @@ def _train(cfg: DictConfig, resolved: dict, env_cfg, device: str, resume: tuple[
     start = runner.current_iteration
     try:
         runner.learn(int(cfg.iterations), deadline=deadline)
+    except ConfigError:  # refused when training starts (e.g. a runner's demonstrations): a new run keeps nothing
+        if main and not resume and runner.current_iteration == start:
+            shutil.rmtree(run_dir, ignore_errors=True)
+        raise
     except KeyboardInterrupt as e:  # Ctrl-C, SIGTERM, SIGHUP: keep the iterations done since the last checkpoint
         if main and runner.current_iteration > start:
             path = run_dir / f"model_{runner.current_iteration}.pt"

@@ -116,8 +116,11 @@ class DemoMixer:
         beta = self.beta(update)
         return batch, (demo if beta > 0 else None), beta
 
-    def metrics(self, update: int) -> dict[str, float]:
-        return {"demos/fraction": self.demo_rows(update) / self.batch_size, "demos/bc_coef": self.beta(update)}
+    def metrics(self, updates: range) -> dict[str, float]:
+        """The batch share and beta, means over ``updates`` (host arithmetic: no device work)."""
+        n = max(1, len(updates))
+        return {"demos/fraction": sum(self.demo_rows(u) for u in updates) / self.batch_size / n,
+                "demos/bc_coef": sum(self.beta(u) for u in updates) / n}
 
 
 def _rows(t: Transition, k: int) -> Transition:

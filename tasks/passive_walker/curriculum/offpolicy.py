@@ -105,8 +105,7 @@ def train(cfg, agent: str, seed: int, demos_path: Path | None, out: Path) -> Off
     t0 = time.perf_counter()
     runner = locomimic.make_runner(agent, evals.train_view(), agent_cfg(cfg, agent, seed, demos_path), log_dir=None,
                                    device=cfg.device)  # fmt: skip
-    if hasattr(runner, "prepare"):  # TD-MPC2: read the demonstrations and pre-train before the first snapshot
-        runner.prepare()
+    runner.prepare()  # read the demonstrations (TD-MPC2: and pre-train) before the first snapshot
     it = 0
     while it < t.iterations:
         evals.maybe_start(it, snapshot=lambda: snapshot(runner))
