@@ -7,9 +7,11 @@ import math
 from types import SimpleNamespace
 
 import pytest
+
+from locomimic.utils import math as lm
 import torch
 
-from locomimic.mdp.velocity_command import UniformVelocityCommand, UniformVelocityCommandCfg, VelocityRangesCfg, heading_w
+from locomimic.mdp.velocity_command import UniformVelocityCommand, UniformVelocityCommandCfg, VelocityRangesCfg
 
 N = 4000
 
@@ -61,7 +63,7 @@ def test_commands_resample_on_their_interval_only():
 def test_heading_command_steers_the_yaw_rate_towards_the_target():
     torch.manual_seed(2)
     env = _env(n=64, yaw=0.3)
-    assert heading_w(env.scene["robot"].data.root_quat_w)[0].item() == pytest.approx(0.3)
+    assert lm.yaw_from_quat(env.scene["robot"].data.root_quat_w)[0].item() == pytest.approx(0.3)
     cmd = _command(env, heading_command=True, rel_standing_envs=0.0, heading_control_stiffness=0.5)
     cmd.cfg.ranges.ang_vel_z = (-10.0, 10.0)  # no clip
     cmd.compute(0.02)

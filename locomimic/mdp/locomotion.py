@@ -19,16 +19,11 @@ __all__ = [
 ]
 
 
-def _lin_vel_yaw(data) -> torch.Tensor:
-    """Root linear velocity in the base's yaw frame, ``[N, 3]``."""
-    return lm.quat_apply_inverse(lm.yaw_quat(data.root_quat_w), data.root_lin_vel_w)
-
-
 def track_lin_vel_xy_exp(env, std: float, command_name: str = "base_velocity", entity_cfg: SceneEntityCfg = _ROBOT):
     """``exp(-|v_xy_cmd - v_xy|^2 / std^2)``, both in the base's yaw frame: 1 when tracking is perfect."""
     data = env.scene[entity_cfg.name].data
     cmd = env.command_manager.get_command(command_name)
-    err = (cmd[:, :2] - _lin_vel_yaw(data)[:, :2]).square().sum(-1)
+    err = (cmd[:, :2] - lm.yaw_apply_inverse(data.root_quat_w, data.root_lin_vel_w)[:, :2]).square().sum(-1)
     return torch.exp(-err / std**2)
 
 
@@ -75,7 +70,8 @@ class feet_air_time:
 
     def contact(self, env, entity_cfg: SceneEntityCfg, contact_height: float) -> torch.Tensor:
         foot_w = env.scene[entity_cfg.name].data.site_pos_w[:, self._sites]  # [N, F, 3]
-        start = foot_w + torch.tensor([0.0, 0.0, 0.5], device=env.device)
+        start = foot_w.clone()
+        start[..., 2] += 0.5  # the rays start above the foot
         clearance = foot_w[..., 2] - self.rays.ground_z(start)
         return torch.nan_to_num(clearance, nan=1.0) < contact_height
 

@@ -106,7 +106,7 @@ class TerrainRays:
                 self._mjw.refit_bvh(sim.model, sim.wp_data, self._rc)
             self._mjw.rays(sim.model, sim.wp_data, *self._args, self._groups, True, *self._out, rc=self._rc)
         hit = self._pnt[..., 2] - self._dist
-        return torch.where(self._dist >= 0, hit, torch.full_like(hit, float("nan")))
+        return hit.masked_fill_(self._dist < 0, float("nan"))  # a ray that hit nothing: NaN
 
 
 class height_scan:
@@ -120,7 +120,8 @@ class height_scan:
 
     def __init__(self, cfg, env):
         p = cfg.params
-        self.offsets = grid_pattern(p.get("size", (1.6, 1.0)), p.get("resolution", 0.1)).to(env.device)  # [R, 2]
+        offsets = grid_pattern(p.get("size", (1.6, 1.0)), p.get("resolution", 0.1)).to(env.device)  # [R, 2]
+        self.offsets = torch.nn.functional.pad(offsets, (0, 1))  # [R, 3]: z 0, in the base's yaw frame
         self.rays = TerrainRays(env, self.offsets.shape[0], p.get("geom_groups", (0,)))
 
     def __call__(
@@ -137,8 +138,7 @@ class height_scan:
         data = env.scene[entity_cfg.name].data
         pos_w, yaw_q = data.root_pos_w, lm.yaw_quat(data.root_quat_w)  # [N, 3], [N, 4]
         n, r = env.num_envs, self.offsets.shape[0]
-        xy0 = torch.cat([self.offsets, torch.zeros(r, 1, device=env.device)], dim=-1)  # [R, 3]
-        points = lm.quat_apply(yaw_q.unsqueeze(1).expand(n, r, 4), xy0.expand(n, r, 3)) + pos_w.unsqueeze(1)
+        points = lm.quat_apply(yaw_q.unsqueeze(1).expand(n, r, 4), self.offsets.expand(n, r, 3)) + pos_w.unsqueeze(1)
         points[..., 2] = pos_w[:, 2:3] + ray_height
         scan = pos_w[:, 2:3] - self.rays.ground_z(points) - offset
         return torch.nan_to_num(scan, nan=max_height)

@@ -49,12 +49,6 @@ class UniformVelocityCommandCfg(CommandTermCfg):
     """Yaw rate [rad/s] per radian of heading error."""
 
 
-def heading_w(quat_w: torch.Tensor) -> torch.Tensor:
-    """Yaw [rad] of the body's x axis in the world's xy plane, ``[N]`` (``quat_w`` wxyz ``[N, 4]``)."""
-    w, x, y, z = quat_w.unbind(-1)
-    return torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
 class UniformVelocityCommand(CommandTerm):
     cfg: UniformVelocityCommandCfg
 
@@ -67,31 +61,32 @@ class UniformVelocityCommand(CommandTerm):
         self.is_heading_env = torch.zeros(n, dtype=torch.bool, device=dev)
         self.is_standing_env = torch.zeros(n, dtype=torch.bool, device=dev)
         self.metrics = {"error_vel_xy": torch.zeros(n, device=dev), "error_vel_yaw": torch.zeros(n, device=dev)}
+        r = cfg.ranges
+        pairs = (r.lin_vel_x, r.lin_vel_y, r.ang_vel_z, r.heading)
+        self._low = torch.tensor([lo for lo, _ in pairs], device=dev)  # [4]
+        self._span = torch.tensor([hi - lo for lo, hi in pairs], device=dev)  # [4]
 
     @property
     def command(self) -> torch.Tensor:
         return self.vel_command_b
 
-    def _uniform(self, pair: tuple[float, float]) -> torch.Tensor:
-        return torch.rand(self.num_envs, device=self.device) * (pair[1] - pair[0]) + pair[0]
-
     def _resample(self, env_mask: torch.Tensor) -> None:
-        r, c = self.cfg.ranges, self.cfg
-        new = torch.stack([self._uniform(r.lin_vel_x), self._uniform(r.lin_vel_y), self._uniform(r.ang_vel_z)], dim=-1)
-        standing = torch.rand(self.num_envs, device=self.device) < c.rel_standing_envs
-        heading = c.heading_command & (torch.rand(self.num_envs, device=self.device) < c.rel_heading_envs)
-        new = torch.where(standing.unsqueeze(-1), torch.zeros_like(new), new)
-        m = env_mask.unsqueeze(-1)
-        self.vel_command_b.copy_(torch.where(m, new, self.vel_command_b))
+        c = self.cfg
+        u = torch.rand(self.num_envs, 6, device=self.device)  # one draw: vx, vy, wz, heading, standing, heading env
+        new = self._low + self._span * u[:, :4]  # [N, 4] the three velocities and the heading target
+        standing = u[:, 4] < c.rel_standing_envs
+        heading = (u[:, 5] < c.rel_heading_envs) & c.heading_command
+        new[:, :3].masked_fill_(standing.unsqueeze(-1), 0.0)
+        self.vel_command_b.copy_(torch.where(env_mask.unsqueeze(-1), new[:, :3], self.vel_command_b))
         self.is_standing_env.copy_(torch.where(env_mask, standing, self.is_standing_env))
         self.is_heading_env.copy_(torch.where(env_mask, heading, self.is_heading_env))
-        self.heading_target.copy_(torch.where(env_mask, self._uniform(r.heading), self.heading_target))
+        self.heading_target.copy_(torch.where(env_mask, new[:, 3], self.heading_target))
 
     def _update(self, dt: float) -> None:
         if not self.cfg.heading_command:
             return
         quat = self.env.scene[self.cfg.entity_name].data.root_quat_w
-        error = lm.wrap_to_pi(self.heading_target - heading_w(quat))
+        error = lm.wrap_to_pi(self.heading_target - lm.yaw_from_quat(quat))
         lo, hi = self.cfg.ranges.ang_vel_z
         steer = (self.cfg.heading_control_stiffness * error).clamp(lo, hi)
         steer = torch.where(self.is_standing_env, torch.zeros_like(steer), steer)
@@ -99,8 +94,7 @@ class UniformVelocityCommand(CommandTerm):
 
     def update_metrics(self, ending: torch.Tensor) -> None:
         data = self.env.scene[self.cfg.entity_name].data
-        yaw_q = lm.yaw_quat(data.root_quat_w)
-        lin_b = lm.quat_apply_inverse(yaw_q, data.root_lin_vel_w)
+        lin_b = lm.yaw_apply_inverse(data.root_quat_w, data.root_lin_vel_w)
         xy = (self.vel_command_b[:, :2] - lin_b[:, :2]).norm(dim=-1)
         yaw = (self.vel_command_b[:, 2] - data.root_ang_vel_w[:, 2]).abs()
         self.metrics["error_vel_xy"].copy_(torch.where(ending, self.metrics["error_vel_xy"], xy))

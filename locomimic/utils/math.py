@@ -120,12 +120,23 @@ def matrix_first_two_columns(q: torch.Tensor) -> torch.Tensor:
     return quat_to_matrix(q)[..., :, :2].reshape(q.shape[:-1] + (6,))
 
 
+def yaw_from_quat(q: torch.Tensor) -> torch.Tensor:
+    """The heading [rad] of ``q`` (wxyz): the yaw of its x axis in the world's xy plane, ``[...]``."""
+    w, x, y, z = q.unbind(-1)
+    return torch.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
 def yaw_quat(q: torch.Tensor) -> torch.Tensor:
     """The heading (rotation about world z) part of ``q``."""
-    w, x, y, z = q.unbind(-1)
-    yaw = torch.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    yaw = yaw_from_quat(q)
     zeros = torch.zeros_like(yaw)
     return torch.stack((torch.cos(yaw / 2), zeros, zeros, torch.sin(yaw / 2)), dim=-1)
+
+
+def yaw_apply_inverse(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """``v`` (world frame) in the heading frame of ``q``: rotated by the inverse of :func:`yaw_quat` (e.g. a
+    base's velocity as a velocity command reads it)."""
+    return quat_apply_inverse(yaw_quat(q), v)
 
 
 def subtract_frame_transforms(
