@@ -43,11 +43,13 @@ def data_bytes_per_world(mj_model: mujoco.MjModel, mj_data: mujoco.MjData, cfg: 
     """Bytes of ``mjw.Data`` that one more world adds, with the contact and constraint buffers that
     :class:`Simulation` gives it (``cfg``): the data of 2 worlds minus that of 1, made on the CPU."""
     nconmax, njmax = Simulation._buffer_sizes(mj_model, cfg)
-    sizes = []
+    sizes, nnz = [], None
     with wp.ScopedDevice("cpu"):
-        for nworld in (1, 2):
-            data = mjw.put_data(mj_model, mj_data, nworld=nworld, nconmax=nconmax, njmax=njmax)
+        for nworld in (1, 2):  # the second reuses the first's Jacobian size (mujoco_warp's estimate of it is a
+            # Python loop over geom pairs: 0.75 s for the rough terrain's 2191 geoms)
+            data = mjw.put_data(mj_model, mj_data, nworld=nworld, nconmax=nconmax, njmax=njmax, njmax_nnz=nnz)
             sizes.append(_array_bytes(data, set()))
+            nnz = int(data.njmax_nnz)
             del data
     return sizes[1] - sizes[0]
 
