@@ -68,9 +68,18 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         return report_error("locomimic-pipeline", e)
     out.mkdir(parents=True, exist_ok=True)
-    OmegaConf.save(OmegaConf.create({**resolved, "runs_root": str(cfg.runs_root)}), out / "config.yaml")
+    from locomimic.utils import signals
+    from locomimic.utils.files import write_text_atomic
+
+    settings = OmegaConf.create({**resolved, "runs_root": str(cfg.runs_root)})
+    write_text_atomic(out / "config.yaml", OmegaConf.to_yaml(settings))
     print(f"[locomimic-pipeline] {args.pipeline} -> {out}", flush=True)
-    summary = spec.run(cfg, out, args.compare)
+    signals.interrupt_on_termination()  # SIGTERM / SIGHUP stop as Ctrl-C does: what the stages wrote stays
+    try:
+        summary = spec.run(cfg, out, args.compare)
+    except KeyboardInterrupt as e:
+        print(f"\n[locomimic-pipeline] {signals.describe(e)}; the stages done so far are in {out}", flush=True)
+        return signals.exit_code(e)
     print(spec.summarize(summary), flush=True)
     return 0
 

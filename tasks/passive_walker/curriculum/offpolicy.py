@@ -38,6 +38,7 @@ from locomimic.tasks.passive_walker.curriculum.evaluation import RideAlongEval, 
 from locomimic.tasks.passive_walker.curriculum.finetune import eval_groups
 from locomimic.tasks.passive_walker.curriculum.plots import plot_ppo_curves
 from locomimic.tasks.passive_walker.walker_env_cfg import PassiveWalkerEnvCfg
+from locomimic.utils.threads import set_torch_threads
 
 TABLE_COLUMNS = {
     "label": "Run", "seeds": "Seeds", "steps_to_stable": "Env steps to first stable gait",
@@ -182,7 +183,7 @@ def curve(run: OffPolicyRun, final: dict, end_steps: int) -> list[tuple[float, f
 
 def run_offpolicy(cfg, out: Path) -> dict:
     """Every stage into ``out``; returns the summary (also ``summary.json``)."""
-    torch.set_num_threads(int(cfg.torch_threads))
+    set_torch_threads(cfg.torch_threads)
     t0, timing = time.perf_counter(), {}
     demos_path, demos = stage_demos(cfg, out)
     timing["demos"] = round(time.perf_counter() - t0, 1)

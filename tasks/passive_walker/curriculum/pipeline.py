@@ -30,6 +30,7 @@ from locomimic.tasks.passive_walker.curriculum.evaluation import evaluate, froze
 from locomimic.tasks.passive_walker.curriculum.finetune import PpoRun, PpoStageCfg, train_ppo
 from locomimic.tasks.passive_walker.curriculum.plots import plot_gait, plot_ppo_curves
 from locomimic.tasks.passive_walker.walker_env_cfg import PassiveWalkerEnvCfg
+from locomimic.utils.threads import set_torch_threads
 
 PPO_COLUMNS = {
     "label": "Run", "seeds": "Seeds", "steps_to_stable": "Env steps to first stable gait",
@@ -151,7 +152,7 @@ def stage_sim2sim(cfg, out: Path, onnx_path: Path, walker: dict) -> dict:
 
 def run_pipeline(cfg, out: Path, compare: bool) -> dict:
     """All stages into ``out``; returns the summary (also written to ``summary.json``)."""
-    torch.set_num_threads(int(cfg.torch_threads))
+    set_torch_threads(cfg.torch_threads)
     torch.manual_seed(cfg.seed)
     t0, timing = time.perf_counter(), {}
 
