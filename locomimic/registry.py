@@ -198,9 +198,11 @@ def agent_config(agent: str, task: str | None = None, base: dict | None = None) 
 def make_runner(agent: str, env, cfg: dict | None = None, log_dir: str | Path | None = None, device: str = "cpu",
                 logger_backend: str = "none", project: str = "locomimic"):
     """The registered ``agent``'s runner on ``env``: ``cfg`` (default: the agent's defaults, see
-    :func:`agent_config`) and a run folder ``log_dir`` (None: it writes nothing)."""
+    :func:`agent_config`), checked by the agent's ``check``, and a run folder ``log_dir`` (None: it writes nothing)."""
     spec = get_agent(agent)
     cfg = spec.config() if cfg is None else cfg
+    if spec.check is not None:  # the agent's check of its values (the commands ran it before the env, too)
+        spec.check(cfg, env.num_envs)
     return spec.make_runner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
 

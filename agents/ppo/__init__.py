@@ -10,6 +10,7 @@ import yaml
 
 from locomimic.agents.ppo.config import check_ppo_config, check_ppo_memory
 from locomimic.registry import register_agent
+from locomimic.utils.lazy import lazy_attributes
 
 CONFIG = Path(__file__).with_name("config.yaml")
 
@@ -21,10 +22,10 @@ def ppo_config() -> dict:
 
 def make_runner(env, cfg: dict, log_dir=None, device: str = "cpu", logger_backend: str = "tensorboard",
                 project: str = "locomimic"):
-    """A :class:`PpoRunner` for ``env``, once ``cfg``'s values and the memory of its rollout are checked."""
+    """A :class:`PpoRunner` for ``env``, once the memory of its rollout is checked (its values:
+    :func:`check_ppo_config`, the agent's registered check, which :func:`locomimic.make_runner` runs)."""
     from locomimic.agents.ppo.runner import PpoRunner
 
-    check_ppo_config(cfg, env.num_envs)
     check_ppo_memory(cfg, env, device)
     return PpoRunner(env, cfg, log_dir=log_dir, device=device, logger_backend=logger_backend, project=project)
 
@@ -34,10 +35,4 @@ register_agent("ppo", make_runner, ppo_config, description="rsl-rl's PPO (OnPoli
 
 __all__ = ["PpoRunner", "make_runner", "ppo_config"]
 
-
-def __getattr__(name: str):
-    if name == "PpoRunner":
-        from locomimic.agents.ppo.runner import PpoRunner
-
-        return PpoRunner
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__, _ = lazy_attributes(__name__, {"PpoRunner": "runner"})  # imported at first use: registering stays light

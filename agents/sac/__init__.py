@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Literal
 from locomimic.agents.sac.config import SacCfg, mean_sac_cfg, replay_bytes_per_env
 from locomimic.registry import register_agent
 from locomimic.utils.memory import check_fits
+from locomimic.utils.lazy import lazy_attributes
 
 if TYPE_CHECKING:  # the runner (torch) is imported when a runner is made: registering stays light
     import torch
@@ -52,10 +53,4 @@ register_agent("meansac", make_runner, lambda: mean_sac_cfg().to_dict(),
 
 __all__ = ["SacCfg", "SacRunner", "make_runner", "mean_sac_cfg"]
 
-
-def __getattr__(name: str):
-    if name == "SacRunner":
-        from locomimic.agents.sac.runner import SacRunner
-
-        return SacRunner
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__, _ = lazy_attributes(__name__, {"SacRunner": "runner"})  # imported at first use: registering stays light

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Literal
 
 from locomimic.agents.tdmpc2.config import TdMpc2Cfg
 from locomimic.registry import register_agent
+from locomimic.utils.lazy import lazy_attributes
 
 if TYPE_CHECKING:  # the runner (torch) is imported when a runner is made: registering stays light
     import torch
@@ -44,10 +45,4 @@ register_agent("tdmpc2", make_runner, lambda: TdMpc2Cfg().to_dict(),
 
 __all__ = ["TdMpc2Cfg", "TdMpc2Runner", "make_runner"]
 
-
-def __getattr__(name: str):
-    if name == "TdMpc2Runner":
-        from locomimic.agents.tdmpc2.runner import TdMpc2Runner
-
-        return TdMpc2Runner
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__, _ = lazy_attributes(__name__, {"TdMpc2Runner": "runner"})  # imported at first use: registering stays light
