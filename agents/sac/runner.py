@@ -38,8 +38,7 @@ from locomimic.rl import (
     training_iterations,
 )
 from locomimic.rl.checkpoint import signature
-from locomimic.rl.demo_mixing import DemoMixer, prefill
-from locomimic.rl.demos import DemoSpec, env_config_name, load_source
+from locomimic.rl.demo_mixing import DemoMixer, load_demos
 
 
 class SacRunner:
@@ -104,25 +103,9 @@ class SacRunner:
         demonstrations, read or rolled out in the env (the collector then starts from a fresh reset), and the
         buffer pre-filled with them. ``collect``, ``update`` and ``learn`` call it; it runs once."""
         if self.demos is None and self.cfg.demos.enabled:
-            self.demos = self._load_demos(self._demo_groups)
+            self.demos = load_demos(self.cfg.demos, self.env, self._demo_groups, self.buffer, self.cfg.batch_size,
+                                    self.device, self.generator, observe=self.alg.observe, who="SacRunner")
             self.collector = Collector(self.env)
-
-    def _load_demos(self, groups: list[str]) -> DemoMixer:
-        """Read (or roll out in the env) the demonstrations, pre-fill the buffer."""
-        d = self.cfg.demos
-        groups = list(dict.fromkeys(groups))
-        spec = DemoSpec(d.task, {g: self.env.observation_dims[g] for g in groups}, int(self.env.num_actions),
-                        env_config_name(self.env))  # fmt: skip
-        demos = load_source(d.source, self.env, spec, d.num_transitions, d.obs_group, d.action_noise, self.device,
-                            self.generator)  # fmt: skip
-        if d.prefill:
-            steps = prefill(self.buffer, demos)
-            for t in demos:
-                self.alg.observe(t.obs)
-            if distributed.is_main_process():
-                print(f"[SacRunner] {len(demos)} demonstration transitions ({demos.source or d.source}); "
-                      f"{steps} steps per env pre-filled", flush=True)  # fmt: skip
-        return DemoMixer(demos, d, self.cfg.batch_size, self.device)
 
     # --- training ---
     def _random_action(self) -> torch.Tensor:

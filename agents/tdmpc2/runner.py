@@ -48,8 +48,7 @@ from locomimic.rl import (
     training_iterations,
 )
 from locomimic.rl.checkpoint import signature
-from locomimic.rl.demo_mixing import DemoMixer, prefill
-from locomimic.rl.demos import DemoSpec, env_config_name, load_source
+from locomimic.rl.demo_mixing import DemoMixer, load_demos
 from locomimic.rl.normalizer import update_obs_normalizer
 
 
@@ -160,7 +159,10 @@ class TdMpc2Runner:
         them). ``collect``, ``update`` and ``learn`` call it; call it first to look at the pre-trained model."""
         if self._collector is None and self.cfg.demos.enabled:
             self._make_buffer()
-            self.demos = self._load_demos()
+            group = self.cfg.obs_group
+            self.demos = load_demos(self.cfg.demos, self.env, [group], self.buffer, self.cfg.batch_size, self.device,
+                                    horizon=self.cfg.horizon, who="TdMpc2Runner",
+                                    observe=lambda obs: update_obs_normalizer(self.model.obs_normalizer, obs[group]))
         if self._collector is None:
             self._collector = Collector(self.env)
         if self.buffer is None:
@@ -177,19 +179,6 @@ class TdMpc2Runner:
         dims = {self.cfg.obs_group: self.model.obs_dim}
         self.buffer = ReplayBuffer(self._buffer_capacity_per_env, self.num_envs, dims, self.num_actions,
                                    self.device, horizon=self.cfg.horizon)
-
-    def _load_demos(self) -> DemoMixer:
-        d, group = self.cfg.demos, self.cfg.obs_group
-        spec = DemoSpec(d.task, {group: self.model.obs_dim}, self.num_actions, env_config_name(self.env))
-        demos = load_source(d.source, self.env, spec, d.num_transitions, d.obs_group, d.action_noise, self.device)
-        if d.prefill:
-            steps = prefill(self.buffer, demos)
-            for t in demos:
-                update_obs_normalizer(self.model.obs_normalizer, t.obs[group])
-            if distributed.is_main_process():
-                print(f"[TdMpc2Runner] {len(demos)} demonstration transitions ({demos.source or d.source}); "
-                      f"{steps} steps per env pre-filled", flush=True)  # fmt: skip
-        return DemoMixer(demos, d, self.cfg.batch_size, self.device, horizon=self.cfg.horizon)
 
     def _pretrain(self, num_updates: int) -> dict[str, float]:
         """``num_updates`` updates on demonstration windows alone, beta at its update-0 value; the means of

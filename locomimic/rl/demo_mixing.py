@@ -20,11 +20,15 @@ at 0, an update draws exactly what it drew before demonstrations existed (``test
 
 from __future__ import annotations
 
-import torch
+from collections.abc import Callable, Sequence
 
+import torch
+from tensordict import TensorDict
+
+from locomimic.rl import distributed
 from locomimic.rl.collector import Transition
 from locomimic.rl.demo_config import DemosCfg
-from locomimic.rl.demos import Demonstrations
+from locomimic.rl.demos import Demonstrations, DemoSpec, load_source
 from locomimic.rl.replay import ReplayBuffer, Window
 from locomimic.rl.schedule import Anneal
 from locomimic.utils.config import ConfigError
@@ -59,6 +63,26 @@ def prefill(buffer: ReplayBuffer, demos: Demonstrations) -> int:
         buffer.add(Transition({k: v[t] for k, v in obs.items()}, action[t], reward[t],
                               {k: v[t] for k, v in next_obs.items()}, terminated[t], cut[t]))  # fmt: skip
     return action.shape[0]
+
+
+def load_demos(cfg: DemosCfg, env, groups: Sequence[str], buffer: ReplayBuffer, batch_size: int,
+               device: str | torch.device, generator: torch.Generator | None = None, horizon: int | None = None,
+               observe: Callable[[TensorDict], None] | None = None, who: str = "") -> DemoMixer:  # fmt: skip
+    """``cfg``'s demonstrations of ``env``'s observation ``groups``, read or rolled out in ``env``; with
+    ``cfg.prefill``, written into ``buffer`` (each observation also through ``observe``, e.g. a runner's
+    normaliser). The runner's :class:`DemoMixer` over them."""
+    spec = DemoSpec.of(env, cfg.task, list(dict.fromkeys(groups)))
+    demos = load_source(cfg.source, env, spec, cfg.num_transitions, cfg.obs_group, cfg.action_noise, device,
+                        generator)  # fmt: skip
+    if cfg.prefill:
+        steps = prefill(buffer, demos)
+        if observe is not None:
+            for t in demos:
+                observe(t.obs)
+        if distributed.is_main_process():
+            print(f"[{who}] {len(demos)} demonstration transitions ({demos.source or cfg.source}); "
+                  f"{steps} steps per env pre-filled", flush=True)  # fmt: skip
+    return DemoMixer(demos, cfg, batch_size, device, horizon)
 
 
 class DemoMixer:
