@@ -67,6 +67,24 @@ class WalkerEpisodes:
         return not bool(self.fell.any())
 
 
+class StableGait:
+    """The *first stable gait* of a run whose ride-along evaluations are ``evals`` (``[(iteration,
+    WalkerEpisodes)]``) at ``steps_per_iteration`` env steps an iteration: the first snapshot that walked
+    the full episode in every evaluation world."""
+
+    evals: list[tuple[int, WalkerEpisodes]]
+    steps_per_iteration: int
+
+    @property
+    def first_stable_iteration(self) -> int | None:
+        return next((it for it, stats in self.evals if stats.stable), None)
+
+    @property
+    def steps_to_stable(self) -> int | None:
+        it = self.first_stable_iteration
+        return None if it is None else it * self.steps_per_iteration
+
+
 def _first_episodes(env) -> EpisodeStats:
     """Per-world first-episode bookkeeping over all worlds of ``env`` (no host sync per step)."""
     return EpisodeStats(env.num_envs, env.device, record_first=True)

@@ -20,7 +20,7 @@ from omegaconf import OmegaConf
 from locomimic.agents.ppo import ppo_config
 from locomimic.agents.ppo.imitation import ImitationPpoRunner
 from locomimic.envs import ManagerBasedRlEnv
-from locomimic.tasks.passive_walker.curriculum.evaluation import RideAlongEval, WalkerEpisodes
+from locomimic.tasks.passive_walker.curriculum.evaluation import RideAlongEval, StableGait, WalkerEpisodes
 from locomimic.tasks.passive_walker.walker_env_cfg import PassiveWalkerEnvCfg, walker_ppo_cfg
 
 
@@ -80,22 +80,13 @@ def ppo_agent_cfg(cfg: PpoStageCfg, bc_seeded: bool) -> dict:
 
 
 @dataclass
-class PpoRun:
+class PpoRun(StableGait):
     label: str
     runner: ImitationPpoRunner
     evals: list[tuple[int, WalkerEpisodes]]
     steps_per_iteration: int
     wall_s: float
     agent_cfg: dict
-
-    @property
-    def first_stable_iteration(self) -> int | None:
-        return next((it for it, stats in self.evals if stats.stable), None)
-
-    @property
-    def steps_to_stable(self) -> int | None:
-        it = self.first_stable_iteration
-        return None if it is None else it * self.steps_per_iteration
 
 
 def eval_groups(env_cfg: PassiveWalkerEnvCfg, eval_interval: int, rollout_steps: int) -> int:

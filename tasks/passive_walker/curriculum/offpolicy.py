@@ -34,7 +34,7 @@ from omegaconf import OmegaConf
 import locomimic
 from locomimic.envs import ManagerBasedRlEnv
 from locomimic.tasks.passive_walker.curriculum.demos import collect_transitions
-from locomimic.tasks.passive_walker.curriculum.evaluation import RideAlongEval, WalkerEpisodes, evaluate, markdown_table
+from locomimic.tasks.passive_walker.curriculum.evaluation import RideAlongEval, StableGait, WalkerEpisodes, evaluate, markdown_table
 from locomimic.tasks.passive_walker.curriculum.finetune import eval_groups
 from locomimic.tasks.passive_walker.curriculum.plots import plot_ppo_curves
 from locomimic.tasks.passive_walker.walker_env_cfg import PassiveWalkerEnvCfg
@@ -49,7 +49,7 @@ NAMES = {"sac": "SAC", "meansac": "MeanSAC", "tdmpc2": "TD-MPC2"}
 
 
 @dataclass
-class OffPolicyRun:
+class OffPolicyRun(StableGait):
     agent: str
     seeded: bool
     seed: int
@@ -61,15 +61,6 @@ class OffPolicyRun:
     @property
     def key(self) -> str:
         return f"{self.agent}-{'seeded' if self.seeded else 'scratch'}-seed{self.seed}"
-
-    @property
-    def first_stable_iteration(self) -> int | None:
-        return next((it for it, stats in self.evals if stats.stable), None)
-
-    @property
-    def steps_to_stable(self) -> int | None:
-        it = self.first_stable_iteration
-        return None if it is None else it * self.steps_per_iteration
 
 
 def agent_cfg(cfg, agent: str, seed: int, demos_path: Path | None) -> dict:
