@@ -60,10 +60,8 @@ def _robot_for(clip: MotionClip) -> _Robot:
                   mf.ROOT_JOINT_NAME, mf.ROOT_BODY_NAME, mf.joint_names(variant))
 
 
-def _render_model(robot: _Robot, width: int, height: int, with_ghost: bool) -> mujoco.MjModel:
+def _render_model(robot: _Robot, with_ghost: bool) -> mujoco.MjModel:
     spec = robot.scene_spec()
-    spec.visual.global_.offwidth = max(width, spec.visual.global_.offwidth)
-    spec.visual.global_.offheight = max(height, spec.visual.global_.offheight)
     if with_ghost:
         ghost = robot.spec()
         for geom in ghost.geoms:
@@ -141,7 +139,7 @@ def render_clip(
         raise ValueError(f"render_clip: frames must index the clip's {clip.num_frames} frames, got {indices.tolist()}")
 
     robot = _robot_for(clip)
-    model = _render_model(robot, width, height, ghost_clip is not None)
+    model = _render_model(robot, ghost_clip is not None)
     data = mujoco.MjData(model)
     qpos = np.repeat(model.qpos0[None], clip.num_frames, 0)  # [T, nq]
     _fill_qpos(qpos, model, robot, clip)

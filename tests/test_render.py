@@ -50,11 +50,10 @@ def test_checker_floor_is_in_the_render_model_only():
     from locomimic.scene.entity import EntityCfg
 
     scene = Scene(SceneCfg(entities={"box": EntityCfg(spec_fn=lambda: mujoco.MjSpec.from_string(BOX_ON_FLOOR))}))
-    model = render_model(scene.spec, 320, 240)
+    model = render_model(scene.spec)
     floor = model.geom("terrain")
     assert model.mat(floor.matid[0]).name == f"{RENDER_PREFIX}floor"
     assert model.tex(model.mat_texid[floor.matid[0], mujoco.mjtTextureRole.mjTEXROLE_RGB]).name == f"{RENDER_PREFIX}checker"
-    assert (model.vis.global_.offwidth, model.vis.global_.offheight) >= (320, 240)
     # the simulated model and the scene's spec are as they were: no material, no texture
     assert scene.mj_model.ntex == scene.mj_model.nmat == 0
     assert scene.mj_model.geom("terrain").matid[0] == -1
@@ -171,3 +170,15 @@ def test_play_without_a_gl_backend_stops_before_the_rollout(run, tmp_path, monke
     assert err == f"locomimic-play: error: video='{video}': no offscreen OpenGL backend works (MUJOCO_GL unset): " \
                   "egl: none; osmesa: none\n"
     assert "%|" not in err and out == "" and not video.exists()  # no bar: no rollout
+
+
+def test_offscreen_renderer_sizes_its_buffer_for_any_frame():
+    """A frame larger than the model's default offscreen buffer (640 x 480) renders: the renderer sizes it."""
+    from locomimic.utils.gl import offscreen_renderer
+
+    model = mujoco.MjModel.from_xml_string(BOX_ON_FLOOR)
+    with offscreen_renderer(model, 1280, 720) as renderer:
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)
+        renderer.update_scene(data)
+        assert renderer.render().shape == (720, 1280, 3)

@@ -44,10 +44,10 @@ def frame_stride(step_dt: float) -> int:
     return max(1, math.ceil(1.0 / (step_dt * VIDEO_FPS) - 1e-9))
 
 
-def render_model(spec: mujoco.MjSpec, width: int, height: int) -> mujoco.MjModel:
+def render_model(spec: mujoco.MjSpec) -> mujoco.MjModel:
     """The model the renderer draws: a copy of ``spec`` (left as it is) with a checker on each
-    plane that has no material, a gradient sky when there is none, and an offscreen buffer of
-    at least ``width`` x ``height``. Its ``qpos`` / ``qvel`` layout is ``spec``'s."""
+    plane that has no material and a gradient sky when there is none. Its ``qpos`` / ``qvel``
+    layout is ``spec``'s."""
     spec = spec.copy()
     planes = [g for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_PLANE and not g.material]
     if planes:
@@ -66,8 +66,6 @@ def render_model(spec: mujoco.MjSpec, width: int, height: int) -> mujoco.MjModel
             name=f"{RENDER_PREFIX}sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
             width=64, height=64, rgb1=SKY_RGB[0], rgb2=SKY_RGB[1],
         )
-    spec.visual.global_.offwidth = max(width, spec.visual.global_.offwidth)
-    spec.visual.global_.offheight = max(height, spec.visual.global_.offheight)
     return spec.compile()
 
 
@@ -77,7 +75,7 @@ class EnvRenderer:
 
     def __init__(self, env, width: int = 640, height: int = 480, track_body: str | None = None):
         self.env = env
-        self.model = render_model(env.scene.spec, width, height)
+        self.model = render_model(env.scene.spec)
         self.data = mujoco.MjData(self.model)
         self.renderer = offscreen_renderer(self.model, width, height)
         self.camera = mujoco.MjvCamera()

@@ -66,11 +66,13 @@ def gl_backend() -> str:
 
 
 def offscreen_renderer(model, width: int, height: int):
-    """A ``mujoco.Renderer`` of ``model`` on :func:`gl_backend`'s backend, without multisampling
-    (set on ``model``, which must allow ``width`` x ``height`` offscreen) and without shadows."""
+    """A ``mujoco.Renderer`` of ``model`` on :func:`gl_backend`'s backend, ``width`` x ``height``, without
+    multisampling and without shadows (the offscreen buffer's size and samples are set on ``model``)."""
     import mujoco
 
     gl_backend()
+    model.vis.global_.offwidth = max(width, model.vis.global_.offwidth)
+    model.vis.global_.offheight = max(height, model.vis.global_.offheight)
     model.vis.quality.offsamples = MULTISAMPLES
     renderer = mujoco.Renderer(model, height=height, width=width)
     renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = SHADOWS
