@@ -198,6 +198,20 @@ def test_the_demo_share_of_a_batch_follows_the_schedule():
         assert mixer.demo_rows(0) == 32 and mixer.demo_rows(40) == 0
 
 
+def test_a_floor_keeps_a_share_of_demonstrations_in_every_batch_once_annealed():
+    demos = point_mass_demos()
+    demos.reward.fill_(-1.0)
+    demos.obs, demos.next_obs = demos.obs.select("policy"), demos.next_obs.select("policy")
+    cfg = DemosCfg(source="d.npz", batch_fraction=0.5, fraction_updates=40, batch_fraction_end=0.125)
+    mixer = DemoMixer(demos, cfg, batch_size=64, device="cpu")
+    replay = _marked_buffer(4, 32, 1.0)
+    assert [mixer.demo_rows(u) for u in (0, 20, 40, 1000)] == [32, 20, 8, 8]  # 0.5 -> 0.3125 -> 0.125 for good
+    assert int((mixer.sample(1000, replay)[0].reward == -1).sum()) == 8
+    assert Anneal(1.0, 10, "exponential", end=0.25)(10) == 0.25 and Anneal(1.0, 0, end=0.5)(0) == 0.5
+    with pytest.raises(ConfigError, match="batch_fraction_end <= batch_fraction"):
+        DemosCfg(source="d.npz", batch_fraction=0.25, batch_fraction_end=0.5)
+
+
 def test_bc_rows_are_drawn_while_beta_is_on_even_after_the_share_reached_zero():
     demos = point_mass_demos()
     demos.obs, demos.next_obs = demos.obs.select("policy"), demos.next_obs.select("policy")

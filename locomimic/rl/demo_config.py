@@ -32,7 +32,10 @@ class DemosCfg(DictConfigMixin):
     batch_fraction: float = 0.25
     """Share of each batch drawn from the demonstrations at update 0; the rest comes from the replay buffer."""
     fraction_updates: int = 10_000
-    """Gradient updates over which that share anneals to 0."""
+    """Gradient updates over which that share anneals to ``batch_fraction_end``."""
+    batch_fraction_end: float = 0.0
+    """Share of each batch drawn from the demonstrations from update ``fraction_updates`` on (DDPGfD keeps
+    its demonstrations in every batch for good); 0: none once annealed."""
     fraction_schedule: Literal["linear", "exponential"] = "linear"
     """Shape of the share's annealing (:class:`~locomimic.rl.schedule.Anneal`)."""
     bc_coef: float = 0.0
@@ -51,6 +54,7 @@ class DemosCfg(DictConfigMixin):
             "num_transitions >= 0": self.num_transitions >= 0,
             "action_noise >= 0": self.action_noise >= 0,
             "0 <= batch_fraction <= 1": 0 <= self.batch_fraction <= 1,
+            "0 <= batch_fraction_end <= batch_fraction": 0 <= self.batch_fraction_end <= self.batch_fraction,
             "fraction_updates >= 0": self.fraction_updates >= 0,
             "bc_coef >= 0": self.bc_coef >= 0,
             "bc_updates >= 0": self.bc_updates >= 0,

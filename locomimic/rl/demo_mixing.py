@@ -8,7 +8,8 @@ SAC, MeanSAC and TD-MPC2 (``agents/sac``, ``agents/tdmpc2``) configure it the sa
   out of its ring like any other data.
 * The demonstrations are also kept apart, in a replay store of their own (:attr:`DemoMixer.store`), and
   each update draws ``round(fraction(u) * batch_size)`` of its batch from it and the rest from the
-  replay buffer, ``fraction`` annealing from ``batch_fraction`` to 0 over ``fraction_updates`` updates.
+  replay buffer, ``fraction`` annealing from ``batch_fraction`` to ``batch_fraction_end`` (default 0) over
+  ``fraction_updates`` updates.
 * ``beta(u)``, from ``bc_coef`` to 0 over ``bc_updates``, weighs ``MSE(deterministic action, demonstrated
   action)`` on the demo rows, added to the actor's loss (SAC) or the policy prior's (TD-MPC2). The rows
   are those drawn for the batch, or, once the batch holds none, a draw of their own of the same size.
@@ -98,7 +99,7 @@ class DemoMixer:
         if horizon is not None and self.store.num_windows() == 0:
             raise ConfigError(f"demonstrations ({cfg.source}): no {horizon}-step window within one episode; "
                               f"record longer episodes")  # fmt: skip
-        self.fraction = Anneal(cfg.batch_fraction, cfg.fraction_updates, cfg.fraction_schedule)
+        self.fraction = Anneal(cfg.batch_fraction, cfg.fraction_updates, cfg.fraction_schedule, cfg.batch_fraction_end)
         self.beta = Anneal(cfg.bc_coef, cfg.bc_updates, cfg.bc_schedule)
         self.draw_size = round(cfg.batch_fraction * batch_size) or batch_size
         """Demo rows drawn per update while a weight is nonzero: the batch's share at update 0 (a whole

@@ -1,4 +1,5 @@
-"""The one annealed weight of the project: a value that starts at ``start`` and reaches 0 after ``duration`` steps.
+"""The one annealed weight of the project: a value that starts at ``start`` and reaches ``end`` (0 unless
+given) after ``duration`` steps.
 
 Used for the imitation weight beta of BC-seeded PPO (``agents/ppo/imitation.py``, counted in PPO
 iterations), and for the demonstrations' share of a batch and the behaviour-cloning weight of SAC,
@@ -16,24 +17,27 @@ SHAPES = ("linear", "exponential")
 
 @dataclass(frozen=True)
 class Anneal:
-    """``start`` at step 0, exactly 0 from step ``duration`` on.
+    """``start`` at step 0, exactly ``end`` from step ``duration`` on.
 
-    ``linear``: ``start (1 - t / T)``; ``exponential``: ``start exp(-5 t / T)`` (1 % of ``start`` left just
-    before ``T``). ``duration = 0`` or ``start = 0`` is 0 throughout.
+    ``linear``: ``end + (start - end) (1 - t / T)``; ``exponential``: ``end + (start - end) exp(-5 t / T)``
+    (1 % of the way left just before ``T``). ``duration = 0`` is ``end`` throughout.
     """
 
     start: float
     duration: int
     shape: Literal["linear", "exponential"] = "linear"
+    end: float = 0.0
+    """The value from ``duration`` on (a floor, e.g. the share of demonstrations a batch keeps for good)."""
 
     def __post_init__(self) -> None:
         if self.shape not in SHAPES:
             raise ValueError(f"schedule: expected 'linear' or 'exponential', got {self.shape!r}")
-        if self.start < 0 or self.duration < 0:
-            raise ValueError(f"schedule: the start value and the duration must be >= 0, got {self.start}, {self.duration}")
+        if self.start < 0 or self.duration < 0 or self.end < 0:
+            raise ValueError(f"schedule: the start and end values and the duration must be >= 0, got {self.start}, "
+                             f"{self.end}, {self.duration}")  # fmt: skip
 
     def __call__(self, step: int) -> float:
-        if step >= self.duration or self.start == 0.0:
-            return 0.0
+        if step >= self.duration or self.start == self.end:
+            return self.end
         frac = step / self.duration
-        return self.start * (1.0 - frac if self.shape == "linear" else math.exp(-5.0 * frac))
+        return self.end + (self.start - self.end) * (1.0 - frac if self.shape == "linear" else math.exp(-5.0 * frac))
