@@ -21,6 +21,8 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
+from locomimic.utils.lazy import lazy_callable
+
 TASK_GROUP = "locomimic.tasks"
 AGENT_GROUP = "locomimic.agents"
 
@@ -70,26 +72,6 @@ class PipelineSpec:
     description: str = ""
 
 
-def lazy(ref: Callable | str) -> Callable:
-    """``ref`` itself, or for a ``"package.module:name"`` string a function that imports ``name`` at its first
-    call and calls it: a task package registers its tasks without importing torch or the simulator, so
-    listing tasks and a typo on the command line are answered before the heavy imports."""
-    if callable(ref):
-        return ref
-    module, sep, attr = str(ref).partition(":")
-    if not sep or not module or not attr:
-        raise ValueError(f"{ref!r}: expected a callable or 'package.module:name'")
-
-    def resolved(*args, **kwargs):
-        import importlib
-
-        return getattr(importlib.import_module(module), attr)(*args, **kwargs)
-
-    resolved.__qualname__ = resolved.__name__ = attr
-    resolved.__module__ = module
-    return resolved
-
-
 _TASKS: dict[str, TaskSpec] = {}
 _AGENTS: dict[str, AgentSpec] = {}
 _PIPELINES: dict[str, PipelineSpec] = {}
@@ -106,8 +88,8 @@ def register_task(
 ) -> None:
     """Register a task under ``name``; re-registering the same name replaces it. ``env_cfg`` and the agent
     overrides are factories or ``"package.module:name"`` strings imported at first use (:func:`lazy`)."""
-    tuned = {agent: lazy(f) for agent, f in (agents or {}).items()}
-    _TASKS[name] = TaskSpec(name, lazy(env_cfg), tuned, description, dict(agent_env or {}))
+    tuned = {agent: lazy_callable(f) for agent, f in (agents or {}).items()}
+    _TASKS[name] = TaskSpec(name, lazy_callable(env_cfg), tuned, description, dict(agent_env or {}))
 
 
 def register_agent(name: str, make_runner: Callable[..., Any], config: dict | Callable[[], dict],
@@ -127,7 +109,7 @@ def register_pipeline(name: str, task: str, run: Callable[[Any, Path, bool], dic
     """Register a pipeline under ``name`` (``locomimic-pipeline NAME``); see :class:`PipelineSpec`; ``run`` and
     ``summarize`` may be ``"package.module:name"`` strings (:func:`lazy`)."""
     quick = Path(quick_config) if quick_config is not None else None
-    _PIPELINES[name] = PipelineSpec(name, task, lazy(run), lazy(summarize), Path(config), quick, description)
+    _PIPELINES[name] = PipelineSpec(name, task, lazy_callable(run), lazy_callable(summarize), Path(config), quick, description)
 
 
 def _discover(group: str) -> None:
