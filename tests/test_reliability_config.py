@@ -281,3 +281,12 @@ def test_free_memory_on_cuda_reads_the_device_and_torch_cache(monkeypatch):
     monkeypatch.setattr(torch.cuda, "memory_allocated", lambda device=None: 1_000_000_000)
     assert memory.free_memory("cuda:1") == (72_000_000_000, "cuda:1")
     assert memory.free_memory("cpu")[1] == "the cpu" and memory.free_memory("cpu")[0] > 0
+
+
+def test_each_item_of_a_vector_is_described_with_its_unit():
+    from locomimic.utils.validation import Bound
+
+    assert Bound(low=0, low_open=True, unit="seconds").describe_each(False) == "positive numbers of seconds"
+    assert Bound(low=1, integer=True).describe_each(False) == "positive integers"
+    assert Bound(low=0).describe_each(False) == "numbers >= 0"
+    assert Bound().describe_each(False) == "finite numbers"

@@ -77,15 +77,17 @@ class Bound:
         return f"a number {' and '.join(parts)}{unit}" if parts else "a finite number"
 
     def describe_each(self, integer: bool) -> str:
-        """What each item of a vector may be: ``positive integers``, ``numbers >= 0``, ``finite numbers``."""
+        """What each item of a vector may be: ``positive integers``, ``numbers >= 0``, ``positive numbers of
+        seconds``, ``finite numbers``."""
         one = self.describe(integer)
-        if one.startswith("a positive "):
-            return f"positive {one.split()[2]}s"
-        if one.startswith("an integer"):
-            return "integers" + one.removeprefix("an integer")
-        if one.startswith("a number"):
-            return "numbers" + one.removeprefix("a number")
-        return "finite numbers" if one == "a finite number" else one
+        for singular, plural in PLURALS:
+            if one.startswith(singular):
+                return plural + one.removeprefix(singular)
+        return one
+
+
+PLURALS = (("a positive integer", "positive integers"), ("a positive number", "positive numbers"),
+           ("an integer", "integers"), ("a number", "numbers"), ("a finite number", "finite numbers"))
 
 
 def positive(unit: str = "") -> dict:
