@@ -228,10 +228,11 @@ def collect(env, policy: Policy, num_transitions: int, *, task: str = "", source
     steps = math.ceil(num_transitions / env.num_envs)
     collector = Collector(env)
     noise = torch.as_tensor(action_noise, dtype=torch.float32, device=env.device)
+    noisy = any(float(x) > 0 for x in torch.as_tensor(action_noise).flatten())  # decided once, on the host
     rows = []
     for _ in range(steps):
         action = policy(collector.obs).to(env.device)
-        if bool((noise > 0).any()):
+        if noisy:
             action = action + noise * torch.randn(action.shape, generator=generator, device=env.device)
         t = collector.step(action)
         rows.append(Transition(t.obs.clone(), t.action.clone(), t.reward.clone(), t.next_obs.clone(),
