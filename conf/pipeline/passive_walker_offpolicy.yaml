@@ -53,6 +53,7 @@ seeded:                 # agent.demos of the seeded arm (its source is the demos
   sac: &demos          # 4 updates per iteration: both weights reach 0 at the last of the 1500 iterations
     batch_fraction: 0.5
     fraction_updates: 6000
+    batch_fraction_end: 0.0  # the share kept in every batch from then on (DDPGfD keeps some for good)
     bc_coef: 20.0        # 10 annealed to 0 at iteration 1250 never gave SAC a stable gait (seed 0)
     bc_updates: 6000
   meansac:
