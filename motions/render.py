@@ -10,8 +10,7 @@ The OpenGL backend is :func:`locomimic.utils.gl.gl_backend`'s (EGL or OSMesa, pr
 from __future__ import annotations
 
 import os
-import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,12 +20,14 @@ import numpy as np
 from locomimic.motions.formats import MotionClip, load_npz
 from locomimic.utils.files import atomic_path
 from locomimic.utils.gl import GHOST_RGBA, offscreen_renderer
+from locomimic.utils.video import VideoWriter
 
 GHOST_PREFIX = "ghost/"
 CAMERA_DISTANCE = 2.8
 CAMERA_AZIMUTH = 135.0
 """Degrees about world z; the walk goes along +x, so this looks on from ahead and to the robot's right."""
 CAMERA_ELEVATION = -15.0
+VIDEO_SUFFIXES = (".mp4", ".gif")
 CAMERA_SMOOTHING_S = 0.5
 """The camera follows the pelvis averaged over this window, so the sway does not shake the view."""
 
@@ -124,9 +125,8 @@ def render_clip(
 
     ``out_path`` ending in ``/`` (or naming a folder, or without suffix) writes ``frame_00000.png, ...``
     into that folder; ending in ``.png`` it writes that one file for a single frame, else
-    ``<stem>_00000.png, ...`` beside it; any other name (``.mp4``, ``.gif``) is a video through
-    ``imageio`` (with ``imageio-ffmpeg`` for MP4).
-    Without ``imageio`` the frames go to PNG files in a folder named like the video, with a warning.
+    ``<stem>_00000.png, ...`` beside it; ``.mp4`` and ``.gif`` are videos (:class:`~locomimic.utils.video.VideoWriter`:
+    streamed, the file appears whole).
     ``fps`` (default: the clip's) resamples by picking the nearest clip frame; ``frames`` picks clip
     frame indices directly. ``ghost`` draws a second clip of the same robot as a translucent blue one (e.g.
     the reference next to a policy's rollout); it is indexed by the same frames.
@@ -155,15 +155,16 @@ def render_clip(
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_FREE
     camera.distance, camera.azimuth, camera.elevation = CAMERA_DISTANCE, CAMERA_AZIMUTH, CAMERA_ELEVATION
-    images = []
-    with offscreen_renderer(model, width, height) as renderer:
-        for i in indices:
-            data.qpos[:] = qpos[i]
-            mujoco.mj_kinematics(model, data)
-            camera.lookat[:] = lookat[i]
-            renderer.update_scene(data, camera)
-            images.append(renderer.render().copy())
-    return _write(images, Path(out_path), output_is_folder(out_path), fps)
+    def images() -> Iterator[np.ndarray]:  # one frame at a time: a minute of 640 x 480 frames is 2.8 GB
+        with offscreen_renderer(model, width, height) as renderer:
+            for i in indices:
+                data.qpos[:] = qpos[i]
+                mujoco.mj_kinematics(model, data)
+                camera.lookat[:] = lookat[i]
+                renderer.update_scene(data, camera)
+                yield renderer.render()
+
+    return _write(images(), len(indices), Path(out_path), output_is_folder(out_path), fps)
 
 
 def output_is_folder(out_path: str | Path) -> bool:
@@ -171,7 +172,7 @@ def output_is_folder(out_path: str | Path) -> bool:
     return str(out_path).endswith(("/", os.sep)) or Path(out_path).is_dir() or not Path(out_path).suffix
 
 
-def _write_pngs(images: list[np.ndarray], folder: Path, stem: str) -> Path:
+def _write_pngs(images: Iterable[np.ndarray], folder: Path, stem: str) -> Path:
     from PIL import Image
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -180,23 +181,18 @@ def _write_pngs(images: list[np.ndarray], folder: Path, stem: str) -> Path:
     return folder
 
 
-def _write(images: list[np.ndarray], out: Path, is_folder: bool, fps: float) -> Path:
+def _write(images: Iterable[np.ndarray], count: int, out: Path, is_folder: bool, fps: float) -> Path:
     if is_folder:
         return _write_pngs(images, out, "frame")
     if out.suffix.lower() == ".png":
-        if len(images) == 1:
+        if count == 1:
             from PIL import Image
 
             with atomic_path(out) as tmp:
-                Image.fromarray(images[0]).save(tmp)
+                Image.fromarray(next(iter(images))).save(tmp)
             return out
         return _write_pngs(images, out.parent, out.stem)
-    try:
-        import imageio.v2 as imageio
-    except ImportError:
-        folder = out.with_suffix("")
-        warnings.warn(f"render_clip: imageio is not installed; wrote PNG frames to {folder}/ instead of {out}")
-        return _write_pngs(images, folder, "frame")
-    with atomic_path(out) as tmp:  # same suffix: imageio picks the format by it
-        imageio.mimsave(tmp, images, fps=fps)
+    with VideoWriter(out, fps, suffixes=VIDEO_SUFFIXES, field="render") as video:
+        for image in images:
+            video.append(image)
     return out

@@ -149,11 +149,11 @@ def test_run_dir_is_required(command):
 
 
 def test_video_path_is_checked():
-    from locomimic.envs.render import EnvRenderer
+    from locomimic.utils.video import check_video_path
 
-    assert EnvRenderer.check_path("out.mp4").suffix == ".mp4" and EnvRenderer.check_path("frames").suffix == ""
-    with pytest.raises(ValueError, match="video='out.gif': expected an .mp4 file"):
-        EnvRenderer.check_path("out.gif")
+    assert check_video_path("out.mp4").suffix == ".mp4" and check_video_path("frames").suffix == ""
+    with pytest.raises(ValueError, match="video='out.gif': expected a file ending in .mp4, or a folder"):
+        check_video_path("out.gif")
 
 
 def test_time_limit_stops_training_early_with_checkpoint_and_export(tmp_path, capsys):

@@ -114,7 +114,7 @@ def test_play_checks_the_video_path_before_the_rollout(tmp_path, monkeypatch, ca
                                        f"'{a_file}', a file\n")
     (tmp_path / "clip.mp4").mkdir()
     assert run_command(play, [f"run_dir={tmp_path}", f"video={tmp_path}/clip.mp4"], monkeypatch) == 2
-    assert "is a folder, expected an .mp4 file" in capsys.readouterr().err
+    assert "is a folder, expected a file ending in .mp4" in capsys.readouterr().err
     assert run_command(play, [f"run_dir={tmp_path}", "seed=abc"], monkeypatch) == 2
     assert capsys.readouterr().err == "locomimic-play: error: seed='abc': expected an integer >= 0\n"
 

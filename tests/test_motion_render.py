@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 
 import numpy as np
 import pytest
@@ -31,15 +30,17 @@ def test_renders_frames_to_a_folder(clip, tmp_path):
     assert np.abs(images[0].astype(int) - images[1].astype(int)).mean() > 0.5, "the robot did not move"
 
 
-def test_single_png_and_video_fallback(clip, tmp_path, monkeypatch):
+def test_single_png_and_streamed_video(clip, tmp_path):
+    import imageio.v2 as imageio
+
     out = render_clip(clip, tmp_path / "first.png", width=64, height=48, frames=[0])
     assert out == tmp_path / "first.png" and out.is_file()
-
-    monkeypatch.setitem(sys.modules, "imageio", None)  # as if imageio were not installed
-    monkeypatch.setitem(sys.modules, "imageio.v2", None)
-    with pytest.warns(UserWarning, match="PNG frames"):
-        out = render_clip(clip, tmp_path / "walk.mp4", width=64, height=48, frames=[0, 1])
-    assert out == tmp_path / "walk" and len(list(out.glob("*.png"))) == 2
+    out = render_clip(clip, tmp_path / "walk.mp4", width=64, height=48, frames=[0, 1, 2])
+    with imageio.get_reader(out) as reader:
+        assert reader.count_frames() == 3
+    with pytest.raises(ValueError, match=r"render='.*walk\.avi': expected a file ending in \.mp4 or \.gif"):
+        render_clip(clip, tmp_path / "walk.avi", width=64, height=48, frames=[0])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["first.png", "walk.mp4"]
 
 
 def test_ghost_is_drawn(clip, tmp_path):

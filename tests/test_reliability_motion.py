@@ -200,11 +200,18 @@ def test_a_video_that_fails_half_way_leaves_nothing(tmp_path, monkeypatch):
     except RuntimeError as e:
         pytest.skip(str(e))
 
-    def half_written(path, images, **kwargs):
-        Path(path).write_bytes(b"\x00" * 100)
-        raise OSError("disk full")
+    class HalfWritten:  # the encoder writes a little, then the disk is full
+        def __init__(self, path, **kwargs):
+            self.path = Path(path)
 
-    monkeypatch.setattr("imageio.v2.mimsave", half_written)
+        def append_data(self, frame):
+            self.path.write_bytes(b"\x00" * 100)
+            raise OSError("disk full")
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr("imageio.v2.get_writer", HalfWritten)
     out = tmp_path / "walk.mp4"
     with pytest.raises(ConfigError, match=r"cannot write .*walk\.mp4: disk full"):  # one line, nothing left
         render.render_clip(default_walk_clip_path(), out, width=64, height=48, frames=[0, 1])

@@ -182,3 +182,22 @@ def test_offscreen_renderer_sizes_its_buffer_for_any_frame():
         mujoco.mj_forward(model, data)
         renderer.update_scene(data)
         assert renderer.render().shape == (720, 1280, 3)
+
+
+def test_a_video_appears_whole_when_its_writer_closes(tmp_path):
+    """Streamed to a hidden sibling, renamed at close: no half file under the video's name meanwhile."""
+    import imageio.v2 as imageio
+    import numpy as np
+
+    from locomimic.utils.video import VideoWriter
+
+    out = tmp_path / "clip.mp4"
+    with VideoWriter(out, fps=10) as video:
+        for k in range(5):
+            video.append(np.full((32, 48, 3), 40 * k, dtype=np.uint8))
+        assert not out.exists() and len(list(tmp_path.iterdir())) == 1
+    with imageio.get_reader(out) as reader:
+        assert video.frames == 5 and reader.count_frames() == 5
+    with VideoWriter(tmp_path / "empty.mp4", fps=10):
+        pass  # stopped before the first frame: no file
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.mp4"]

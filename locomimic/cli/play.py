@@ -35,7 +35,8 @@ def rollout(env, runner, steps: int, video: str | None = None) -> dict[str, floa
     renderer = writer = None
     stride = 1
     if video:
-        from locomimic.envs.render import EnvRenderer, VideoWriter, frame_stride
+        from locomimic.envs.render import EnvRenderer, frame_stride
+        from locomimic.utils.video import VideoWriter
 
         renderer = EnvRenderer(env)
         stride = frame_stride(env.step_dt)
@@ -95,9 +96,9 @@ def _main(cfg: DictConfig) -> None:
         int_setting("seed", cfg.seed, 0)
         int_setting("steps", cfg.steps, 1)
         if cfg.video:
-            from locomimic.envs.render import EnvRenderer
+            from locomimic.utils.video import check_video_path
 
-            EnvRenderer.check_path(cfg.video)  # writable: a video is never lost after the rollout
+            check_video_path(cfg.video)  # writable: a video is never lost after the rollout
         run_task = read_run_config(run_dir)["task"]
         task = cfg.task or viewing_task(run_task)
         # motion commands start where asked, over the run's own mode (e.g. SAC's uniform sampling)

@@ -16,12 +16,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from locomimic.utils.config import ConfigError, writable_folder
 from locomimic.utils.gl import offscreen_renderer
 
 CHECKER_RGB = ((0.52, 0.56, 0.60), (0.32, 0.36, 0.40))
@@ -32,9 +30,6 @@ SKY_RGB = ((0.62, 0.74, 0.86), (0.20, 0.24, 0.30))
 VIDEO_FPS = 30
 """At most this many frames per second of simulated time: a video shows every k-th env step (25 fps at the
 usual 0.02 s step), in real time, for half the rendering and encoding of one frame a step."""
-VIDEO_PRESET = "superfast"
-"""x264 preset of .mp4 videos: about half the encoding time of the default (medium), files about twice as
-large (0.3 MB for 500 Cartpole frames)."""
 RENDER_PREFIX = "render/"
 """Names of the textures and materials the renderer adds (they exist only in the render model)."""
 
@@ -113,63 +108,3 @@ class EnvRenderer:
         draw.rectangle((0, 0, w, h), fill=(20, 22, 26))
         draw.multiline_text((pad - left, pad - top), text, font=self._font, fill=(255, 255, 255))
         frame[:h, :w] = np.asarray(corner)
-
-    @staticmethod
-    def check_path(path: str | Path) -> Path:
-        """``path`` if :class:`VideoWriter` can write it: an ``.mp4`` file, or a folder (no suffix) of PNG frames,
-        in a folder that exists or can be created and that this process can write in (probed, nothing is left)."""
-        path = Path(path)
-        if path.suffix not in ("", ".mp4"):
-            raise ConfigError(f"video={str(path)!r}: expected an .mp4 file, or a folder without suffix for PNG frames")
-        if path.suffix == ".mp4" and path.is_dir():
-            raise ConfigError(f"video={str(path)!r}: is a folder, expected an .mp4 file")
-        writable_folder(path.parent if path.suffix else path, "video", shown=path)
-        return path
-
-    @staticmethod
-    def write(frames: list[np.ndarray], path: str | Path, fps: int = 50) -> Path:
-        """Write ``frames`` at once (see :class:`VideoWriter`, which takes them one by one)."""
-        with VideoWriter(path, fps) as video:
-            for frame in frames:
-                video.append(frame)
-        return video.path
-
-
-class VideoWriter:
-    """Frames to an ``.mp4`` (x264 through imageio-ffmpeg) or to ``frame_00000.png, ...`` in a folder,
-    one at a time as they are rendered: no frame is held in memory (500 frames of 640 x 480 are
-    460 MB), and ffmpeg encodes in its own process while the rollout goes on."""
-
-    def __init__(self, path: str | Path, fps: int = 50):
-        self.path = EnvRenderer.check_path(path)
-        self.fps = fps
-        self.frames = 0
-        import imageio.v2 as imageio
-
-        self._imageio = imageio
-        if self.path.suffix == ".mp4":
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._writer = imageio.get_writer(
-                self.path, fps=fps, macro_block_size=1, ffmpeg_params=["-preset", VIDEO_PRESET],
-            )
-        else:
-            self.path.mkdir(parents=True, exist_ok=True)
-            self._writer = None
-
-    def append(self, frame: np.ndarray) -> None:
-        if self._writer is not None:
-            self._writer.append_data(frame)
-        else:
-            self._imageio.imwrite(self.path / f"frame_{self.frames:05d}.png", frame)
-        self.frames += 1
-
-    def close(self) -> None:
-        if self._writer is not None:
-            self._writer.close()
-            self._writer = None
-
-    def __enter__(self) -> VideoWriter:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()

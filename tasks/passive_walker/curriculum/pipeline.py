@@ -14,6 +14,7 @@ the same policy.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 from pathlib import Path
@@ -77,21 +78,22 @@ def stage_final(cfg, out: Path, arms: dict[str, list[PpoRun]], bc_path: Path) ->
               for label, runs in arms.items() for seed, r in zip(cfg.ppo.seeds, runs)}  # fmt: skip
     actors["bc"] = BcPolicy.load(bc_path, cfg.device).act
     env = make_env(cfg, cfg.final_eval_worlds * len(actors))
-    frames, renderer = [], None
+    renderer = video = None
+    stride = max(1, round(0.02 / env.step_dt))  # 50 fps
     if cfg.video:
         from locomimic.envs.render import EnvRenderer
+        from locomimic.utils.video import VideoWriter
 
         renderer = EnvRenderer(env, width=480, height=360)
         renderer.camera.distance, renderer.camera.elevation = 3.5, -5.0  # side view, the horizon in frame
-    stride = max(1, round(0.02 / env.step_dt))  # 50 fps
+        video = VideoWriter(out / "replay.mp4", fps=round(1.0 / (env.step_dt * stride)))
 
     def record(env) -> None:
-        if renderer is not None and int(env.episode_length_buf[0]) % stride == 0 and len(frames) < env.max_episode_length:
-            frames.append(renderer.render(world=0))
+        if video is not None and int(env.episode_length_buf[0]) % stride == 0 and video.frames < env.max_episode_length:
+            video.append(renderer.render(world=0))
 
-    stats = evaluate(env, actors, seed=cfg.seed + 1000, on_step=record)
-    if renderer is not None and frames:
-        renderer.write(frames, out / "replay.mp4", fps=round(1.0 / (env.step_dt * stride)))
+    with video or contextlib.nullcontext():
+        stats = evaluate(env, actors, seed=cfg.seed + 1000, on_step=record)
     rows = [{"policy": k, **v.summary()} for k, v in stats.items()]
     columns = {"policy": "Policy", "falls": "Falls", "episode_s": "Episode [s]", "distance_m": "Distance [m]",
                "progress_per_step": "Progress / step [m]"}  # fmt: skip
