@@ -1,12 +1,15 @@
-"""What sim2sim reports: tracking errors against the reference, and falls by the training terminations.
+"""What sim2sim reports: tracking errors against the reference (or the velocity command), and falls by the training
+terminations.
 
-Both are computed after the physics of a step against the reference the policy was given for it,
-as the env's motion command and termination manager do. Falls use ``termination_terms`` (JSON: the
+Both are computed after the physics of a step against the reference (command) the policy was given for it,
+as the env's commands and termination manager do. Falls use ``termination_terms`` (JSON: the
 task's non-time-out terminations with their thresholds), so sim2sim and ``locomimic-eval`` count
 the same events.
 """
 
 from __future__ import annotations
+
+import re
 
 import mujoco
 import numpy as np
@@ -27,6 +30,8 @@ ERROR_UNITS = {
     "error_body_lin_vel": "m/s", "error_body_ang_vel": "rad/s", "error_joint_pos": "rad", "error_joint_vel": "rad/s",
 }  # fmt: skip
 """The motion command's tracking errors (``MotionCommand.tracking_errors``) and their units."""
+VELOCITY_ERROR_UNITS = {"error_vel_xy": "m/s", "error_vel_yaw": "rad/s"}
+"""The velocity command's errors (``UniformVelocityCommand.tracking_errors``) and their units."""
 
 
 class TrackingErrors:
@@ -59,6 +64,24 @@ class TrackingErrors:
             "error_body_ang_vel": float(norm(ref.body_ang_vel_w[ks] - ang_vel).mean()),
             "error_joint_pos": float(np.abs(ref.joint_pos - robot.model_joint_pos).mean()),
             "error_joint_vel": float(np.abs(ref.joint_vel - robot.model_joint_vel).mean()),
+        }
+
+
+class VelocityErrors:
+    """:meth:`__call__` gives a velocity command's two errors for one state, as the env's command computes them: the
+    root's xy velocity in its yaw frame against the command's ``(lin_vel_x, lin_vel_y)`` [m/s], and the world yaw
+    rate against ``ang_vel_z`` [rad/s]."""
+
+    def __init__(self, command_name: str):
+        self.command_name = command_name
+
+    def __call__(self, s: DeployState) -> dict[str, float]:
+        cmd, robot = s.commands[self.command_name], s.robot
+        lin_vel_w, ang_vel_w = (v[0] for v in robot.body_vel_w([robot.root_body_id]))
+        lin_b = quat_apply_inverse(yaw_quat(robot.root_quat_w), lin_vel_w)
+        return {
+            "error_vel_xy": float(np.linalg.norm(cmd[:2] - lin_b[:2])),
+            "error_vel_yaw": float(abs(cmd[2] - ang_vel_w[2])),
         }
 
 
@@ -98,8 +121,31 @@ def joint_pos_out_of_bounds(s: DeployState, bounds: list[float], entity_cfg: dic
     return bool(((q < bounds[0]) | (q > bounds[1])).any())
 
 
+def root_terrain_height_below(s: DeployState, minimum_height: float, geom_groups=(0,), **_) -> bool:
+    """The root is less than ``minimum_height`` over the ground right under it (``mdp.root_terrain_height_below``)."""
+    pos = s.robot.root_pos_w
+    ground = s.robot.ground_z(pos[None] + np.array([0.0, 0.0, 20.0]), tuple(geom_groups))[0]
+    return bool(pos[2] - np.nan_to_num(ground, nan=-np.inf) < minimum_height)
+
+
+def illegal_contact(s: DeployState, body_names: list[str], threshold: float = 1.0, **_) -> bool:
+    """A body whose name fully matches one of ``body_names`` touches something with more than ``threshold`` [N]
+    (``mdp.illegal_contact``; MuJoCo's contacts of the state after the step)."""
+    m, d = s.robot.model, s.robot.data
+    force = np.zeros(6)
+    for i in range(d.ncon):
+        c = d.contact[i]
+        bodies = {m.body(int(m.geom_bodyid[g])).name for g in (c.geom1, c.geom2)}
+        if any(re.fullmatch(e, b) for e in body_names for b in bodies):
+            mujoco.mj_contactForce(m, d, i, force)
+            if np.linalg.norm(force[:3]) > threshold:
+                return True
+    return False
+
+
 TERMINATIONS = {f.__name__: f for f in (bad_anchor_height, bad_anchor_ori, bad_body_height, root_height_below,
-                                        bad_orientation, joint_pos_out_of_bounds)}  # fmt: skip
+                                        root_terrain_height_below, bad_orientation, joint_pos_out_of_bounds,
+                                        illegal_contact)}  # fmt: skip
 
 
 class FallDetector:

@@ -1,7 +1,9 @@
 """The policy's observation vector from the MuJoCo state, in the order and widths the metadata lists.
 
 ``observation_names`` / ``observation_dims`` give the layout; ``observation_terms`` (JSON) says which
-function each term is and with which parameters. Every function here is the numpy twin of the
+function each term is and with which parameters. A command term reads :attr:`DeployState.commands` (the
+values the deploy side gives a command of the metadata's ``command_layout``, e.g. a velocity from
+``--command``), else the motion reference (a tracking policy's command). Every function here is the numpy twin of the
 training term of the same name (``locomimic.mdp``, the tracking and walker tasks' ``mdp``), reading
 :class:`DeployState` instead of the env; clip and scale are applied as the observation manager does
 (noise never: the robot's sensors bring their own). Real-robot conventions that differ from the
@@ -11,12 +13,18 @@ simulator's truth: the encoder bias is unknown (0 here).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
-from locomimic.deploy.frames import matrix_first_two_columns, quat_apply_inverse, subtract_frame_transforms
+from locomimic.deploy.frames import (
+    matrix_first_two_columns,
+    quat_apply,
+    quat_apply_inverse,
+    subtract_frame_transforms,
+    yaw_quat,
+)
 from locomimic.deploy.metadata import MetadataError, PolicyMetadata
 from locomimic.deploy.motion import MotionFrame
 from locomimic.deploy.robot import DeployRobot
@@ -31,6 +39,8 @@ class DeployState:
     """The motion reference at this step (tracking policies), else None."""
     last_action: np.ndarray  # [A] the policy's previous output, unclipped
     anchor_body_name: str | None = None
+    commands: dict[str, np.ndarray] = field(default_factory=dict)
+    """Values of the commands the deploy side fills (``command_layout``), by command term name, at this step."""
 
 
 def _reference(s: DeployState) -> MotionFrame:
@@ -49,8 +59,11 @@ def anchor_poses(s: DeployState) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
 
 
 # ---------------------------------------------------------------------- terms: f(state, **params) -> [d]
-def generated_commands(s: DeployState, **_) -> np.ndarray:
-    """The motion command: reference joint positions then velocities (model order), ``[2 J]``."""
+def generated_commands(s: DeployState, command_name: str | None = None, **_) -> np.ndarray:
+    """The command ``command_name`` as the deploy side gives it (:attr:`DeployState.commands`), else the motion
+    command: reference joint positions then velocities (model order), ``[2 J]``."""
+    if command_name in s.commands:
+        return s.commands[command_name]
     ref = _reference(s)
     return np.concatenate((ref.joint_pos, ref.joint_vel))
 
@@ -86,6 +99,21 @@ def projected_gravity(s: DeployState, **_) -> np.ndarray:
 
 def root_height(s: DeployState, **_) -> np.ndarray:
     return s.robot.root_pos_w[2:3]
+
+
+def height_scan(s: DeployState, size=(1.6, 1.0), resolution: float = 0.1, ray_height: float = 20.0,
+                offset: float = 0.0, max_height: float = 1.0, geom_groups=(0,), **_) -> np.ndarray:
+    """The base's height over the ground at a grid around it turning with its yaw (``locomimic.mdp.height_scan``):
+    base z minus each downward ray's hit z minus ``offset``, ``max_height`` where a ray hits nothing, ``[R]``."""
+    xs = np.arange(-size[0] / 2, size[0] / 2 + 1e-9, resolution)
+    ys = np.arange(-size[1] / 2, size[1] / 2 + 1e-9, resolution)
+    gy, gx = np.meshgrid(ys, xs, indexing="ij")  # x varies fastest, as the env's grid_pattern
+    offsets = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=-1)  # [R, 3]
+    pos = s.robot.root_pos_w
+    points = quat_apply(np.broadcast_to(yaw_quat(s.robot.root_quat_w), (len(offsets), 4)), offsets) + pos
+    points[:, 2] = pos[2] + ray_height
+    scan = pos[2] - s.robot.ground_z(points, tuple(geom_groups)) - offset
+    return np.nan_to_num(scan, nan=max_height)
 
 
 def joint_pos_rel(s: DeployState, entity_cfg: dict | None = None, **_) -> np.ndarray:
@@ -125,7 +153,7 @@ def walker_obs(s: DeployState, absolute_x: bool = False, **_) -> np.ndarray:
 TERMS: dict[str, Callable[..., np.ndarray]] = {
     f.__name__: f
     for f in (generated_commands, motion_anchor_pos_b, motion_anchor_ori_b, imu_lin_vel, base_lin_vel, base_ang_vel,
-              projected_gravity, root_height, joint_pos_rel, joint_vel_rel, last_action, walker_obs)
+              projected_gravity, root_height, height_scan, joint_pos_rel, joint_vel_rel, last_action, walker_obs)
 }  # fmt: skip
 """Observation functions by the training term's function name (``observation_terms[*].func``)."""
 

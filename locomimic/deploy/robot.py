@@ -209,6 +209,17 @@ class DeployRobot:
         mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, site_id, out, 1)
         return out[3:]
 
+    def ground_z(self, points_w: np.ndarray, geom_groups=(0,)) -> np.ndarray:
+        """The z where a downward ray from each point ``[R, 3]`` hits a geom of ``geom_groups`` (NaN where none):
+        ``mj_ray`` per ray, the twin of the env's ``TerrainRays``. The robot's own geoms are in other groups."""
+        groups = np.array([1 if g in geom_groups else 0 for g in range(6)], dtype=np.uint8)
+        down, geom = np.array([0.0, 0.0, -1.0]), np.zeros(1, dtype=np.int32)
+        out = np.empty(len(points_w))
+        for k, p in enumerate(np.asarray(points_w, dtype=np.float64)):
+            dist = mujoco.mj_ray(self.model, self.data, p, down, groups, 1, -1, geom)
+            out[k] = p[2] - dist if dist >= 0 else np.nan
+        return out
+
     @property
     def root_pos_w(self) -> np.ndarray:
         return self.data.xpos[self.root_body_id].copy()

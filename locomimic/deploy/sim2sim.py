@@ -8,6 +8,10 @@ the robot falls (a training termination holds) or, for a tracking policy, the cl
 
 * tracking: the robot starts on the reference's first frame; errors are reported per second and
   over the episode;
+* a policy with a command the deploy side fills (the metadata's ``command_layout``, e.g. a velocity
+  command): the robot starts from the keyframe ``init`` on flat ground and is given the ``--command``
+  schedule (:mod:`.commands`; standing, all zero, without one); the command's tracking errors are reported
+  as the motion's are;
 * otherwise (the walker): the robot starts from the MJCF's keyframe ``init``; the distance is the
   root's x displacement.
 """
@@ -22,8 +26,9 @@ from typing import Any
 
 import numpy as np
 
+from locomimic.deploy.commands import CommandSchedule, parse_command
 from locomimic.deploy.metadata import MetadataError, open_policy
-from locomimic.deploy.metrics import ERROR_UNITS, FallDetector, TrackingErrors
+from locomimic.deploy.metrics import ERROR_UNITS, VELOCITY_ERROR_UNITS, FallDetector, TrackingErrors, VelocityErrors
 from locomimic.deploy.motion import BakedReference, ClipReference, MotionFrame, MotionReference
 from locomimic.deploy.observations import DeployState, ObservationBuilder
 from locomimic.deploy.robot import DeployRobot
@@ -33,14 +38,16 @@ from locomimic.utils.files import atomic_path
 
 class Sim2Sim:
     """A policy file loaded for deployment: :attr:`robot`, :attr:`observations`, the ONNX session and,
-    for tracking policies, :attr:`reference`."""
+    for tracking policies, :attr:`reference`; for a policy with a command layout, :attr:`schedule`."""
 
-    def __init__(self, policy: str | Path, motion: str | Path | None = None, mjcf: str | Path | None = None):
+    def __init__(self, policy: str | Path, motion: str | Path | None = None, mjcf: str | Path | None = None,
+                 command: str | CommandSchedule | None = None):  # fmt: skip
         self.session, self.meta = open_policy(policy)
         meta = self.meta
         if motion is not None and not meta.is_tracking:
             raise ConfigError(f"--motion {motion}: {meta.path} tracks no motion (its metadata has no "
                               f"'anchor_body_name'); run it without --motion")  # fmt: skip
+        self.command_name, self.schedule, self.command_ranges = self._schedule(command)
         self.robot = DeployRobot(meta, mjcf)
         self.observations = ObservationBuilder(meta)
         width = self.session.get_inputs()[0].shape[-1]
@@ -50,11 +57,40 @@ class Sim2Sim:
         self.falls = FallDetector(meta)
         self.anchor_body_name = meta.text("anchor_body_name") if meta.is_tracking else None
         self.reference: MotionReference | None = None
-        self.tracking_errors: TrackingErrors | None = None
+        self.tracking_errors: TrackingErrors | VelocityErrors | None = None
+        self.error_units: dict[str, str] = {}
         self._inputs = {i.name for i in self.session.get_inputs()}
         if meta.is_tracking:
             self.reference = self._reference(motion)
-            self.tracking_errors = TrackingErrors(meta, self.robot)
+            self.tracking_errors, self.error_units = TrackingErrors(meta, self.robot), ERROR_UNITS
+        elif self.schedule is not None:
+            self.tracking_errors, self.error_units = VelocityErrors(self.command_name), VELOCITY_ERROR_UNITS
+
+    def _schedule(self, command) -> tuple[str | None, CommandSchedule | None, np.ndarray | None]:
+        """``(command term name, schedule, ranges [C, 2])`` of the command the metadata's ``command_layout``
+        says the deploy side fills; all None for a policy without one (then ``command`` must be None)."""
+        meta = self.meta
+        layouts = meta.json("command_layout") if "command_layout" in meta else {}
+        if not layouts:
+            if command is not None:
+                raise ConfigError(f"--command {getattr(command, 'source', command)}: {meta.path} takes no command "
+                                  f"from the deploy side (its metadata has no 'command_layout'); run it without "
+                                  f"--command")  # fmt: skip
+            return None, None, None
+        if len(layouts) != 1:
+            raise MetadataError(f"{meta.path}: metadata field 'command_layout' has {len(layouts)} commands "
+                                f"({sorted(layouts)}); sim2sim fills one")  # fmt: skip
+        (name, layout), = layouts.items()
+        if layout.get("type") != "velocity":
+            raise MetadataError(f"{meta.path}: metadata field 'command_layout' command {name!r} is of type "
+                                f"{layout.get('type')!r}; sim2sim fills 'velocity' commands")  # fmt: skip
+        names = tuple(layout.get("names", ()))
+        if command is None:
+            command = ",".join(f"{n}=0" for n in names)  # stand still
+        schedule = command if isinstance(command, CommandSchedule) else parse_command(command, names)
+        schedule.checked_against(names, f"{meta.path}'s command {name!r} (metadata field 'command_layout')")
+        ranges = np.asarray(layout.get("ranges", [[-np.inf, np.inf]] * len(names)), dtype=float)
+        return name, schedule, ranges
 
     def _reference(self, motion) -> MotionReference:
         meta, robot = self.meta, self.robot
@@ -88,7 +124,14 @@ class Sim2Sim:
             root = frame.index(robot.model.body(robot.root_body_id).name)
             robot.write_state(frame.body_pos_w[root], frame.body_quat_w[root], frame.body_lin_vel_w[root],
                               frame.body_ang_vel_w[root], frame.joint_pos, frame.joint_vel)  # fmt: skip
-        return DeployState(robot, frame, np.zeros(len(robot.joint_names)), self.anchor_body_name)
+        state = DeployState(robot, frame, np.zeros(len(robot.joint_names)), self.anchor_body_name)
+        self.give_commands(state, 0)
+        return state
+
+    def give_commands(self, state: DeployState, step: int) -> None:
+        """The scheduled command at control step ``step`` into ``state`` (a policy with a command layout)."""
+        if self.schedule is not None:
+            state.commands[self.command_name] = self.schedule.at(step * self.robot.step_dt)
 
     def act(self, state: DeployState, step: int) -> np.ndarray:
         """The policy's action ``[A]`` for ``state`` (a baked-in clip's model also gets its ``time_step``)."""
@@ -120,6 +163,7 @@ class Sim2Sim:
             if video is not None:
                 recorder = outputs.enter_context(_Recorder(robot, outputs.enter_context(atomic_path(video))))
             for k in range(steps):
+                self.give_commands(state, k)
                 action = self.act(state, k)
                 robot.step(action)
                 done = k + 1
@@ -143,12 +187,20 @@ class Sim2Sim:
         }  # fmt: skip
         if self.reference is not None:
             report["motion"] = self.reference.source
+        if self.schedule is not None:
+            report["command"] = self.schedule.source
+            given = self.schedule.values[self.schedule.times < done * robot.step_dt - 1e-9]
+            outside = (given < self.command_ranges[:, 0] - 1e-9) | (given > self.command_ranges[:, 1] + 1e-9)
+            report["command_outside_ranges"] = [n for n, o in zip(self.schedule.names, outside.any(0)) if o]
+        if self.tracking_errors is not None:
+            units = self.error_units
             # the episode mean leaves out the step that ended it, as locomimic-eval counts (its world resets there)
             counted = errors[:-1] if len(errors) > 1 else errors
-            report["tracking"] = {k: float(np.mean([e[k] for e in counted])) for k in ERROR_UNITS}
+            report["tracking"] = {k: float(np.mean([e[k] for e in counted])) for k in units}
+            report["tracking_units"] = dict(units)
             per = int(round(1.0 / robot.step_dt))
             report["tracking_per_second"] = [
-                {k: float(np.mean([e[k] for e in errors[i : i + per]])) for k in ERROR_UNITS}
+                {k: float(np.mean([e[k] for e in errors[i : i + per]])) for k in units}
                 for i in range(0, len(errors), per)
             ]
         if video is not None:
@@ -157,9 +209,10 @@ class Sim2Sim:
 
 
 def run_sim2sim(policy: str | Path, motion: str | Path | None = None, seconds: float = 10.0,
-                video: str | Path | None = None, mjcf: str | Path | None = None) -> dict[str, Any]:  # fmt: skip
+                video: str | Path | None = None, mjcf: str | Path | None = None,
+                command: str | CommandSchedule | None = None) -> dict[str, Any]:  # fmt: skip
     """Load ``policy`` and run one episode (see :class:`Sim2Sim`); returns the report."""
-    return Sim2Sim(policy, motion, mjcf).run(seconds, video)
+    return Sim2Sim(policy, motion, mjcf, command).run(seconds, video)
 
 
 def format_report(r: dict[str, Any]) -> str:
@@ -173,15 +226,21 @@ def format_report(r: dict[str, Any]) -> str:
     ]
     if r["unchecked_terminations"]:
         lines.append(f"not checked  {', '.join(r['unchecked_terminations'])}")
-    if "tracking" in r:
-        keys = list(ERROR_UNITS)
-        short = [k.removeprefix("error_") for k in keys]
+    if "motion" in r:
         lines.append(f"motion       {r['motion']}")
+    if "command" in r:
+        lines.append(f"command      {r['command']}")
+        if r["command_outside_ranges"]:
+            lines.append(f"             outside the training ranges: {', '.join(r['command_outside_ranges'])}")
+    if "tracking" in r:
+        units = r.get("tracking_units", ERROR_UNITS)
+        keys = list(units)
+        short = [k.removeprefix("error_") for k in keys]
         lines.append("second  " + "  ".join(f"{s:>12}" for s in short))
         for i, row in enumerate(r["tracking_per_second"]):
             lines.append(f"{i:>6}  " + "  ".join(f"{row[k]:>12.4f}" for k in keys))
         lines.append("  mean  " + "  ".join(f"{r['tracking'][k]:>12.4f}" for k in keys))
-        lines.append("units   " + "  ".join(f"{ERROR_UNITS[k]:>12}" for k in keys))
+        lines.append("units   " + "  ".join(f"{units[k]:>12}" for k in keys))
         lines.append("(mean: every step but the one that ended the episode, as locomimic-eval counts)")
     if "video" in r:
         lines.append(f"video        {r['video']}")

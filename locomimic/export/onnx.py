@@ -169,11 +169,18 @@ def env_metadata(env, run_path: str = "local") -> dict[str, Any]:
         meta.update(joints)
         meta["robot_mjcf"] = entity_mjcf(env, robot)
     terrain = env.scene.cfg.terrain
-    meta["terrain"] = "none" if terrain is None else "plane"  # the one terrain a Scene builds
-    if terrain is not None:
-        meta["terrain_friction"] = list(terrain.friction)
+    meta["terrain"] = "none" if terrain is None else "plane" if terrain.generator is None else "generated"
+    if terrain is not None:  # sim2sim stands a generated terrain's robot on a plane of the generator's friction
+        meta["terrain_friction"] = list(terrain.friction if terrain.generator is None else terrain.generator.friction)
     meta["action_names"] = meta.get("joint_names", [f"action_{i}" for i in range(env.num_actions)])
     meta["command_names"] = env.command_manager.term_names
+    layouts = {}  # what a deploy stack fills each command with, for the terms that say (e.g. a velocity command)
+    for name in env.command_manager.term_names:
+        layout = getattr(env.command_manager.get_term(name), "command_layout", None)
+        if callable(layout):
+            layouts[name] = layout()
+    if layouts:
+        meta["command_layout"] = json.dumps(layouts)
     meta["step_dt"] = float(env.step_dt)
     terminations = env.termination_manager
     meta["termination_terms"] = json.dumps({

@@ -49,8 +49,15 @@ class UniformVelocityCommandCfg(CommandTermCfg):
     """Yaw rate [rad/s] per radian of heading error."""
 
 
+COMMAND_NAMES = ("lin_vel_x", "lin_vel_y", "ang_vel_z")
+"""The command's columns, in order (the deploy metadata's ``command_layout`` names them)."""
+
+
 class UniformVelocityCommand(CommandTerm):
     cfg: UniformVelocityCommandCfg
+
+    error_units = {"error_vel_xy": "m/s", "error_vel_yaw": "rad/s"}
+    """Units of :meth:`tracking_errors` (``locomimic-eval`` reports them)."""
 
     def __init__(self, cfg: UniformVelocityCommandCfg, env):
         super().__init__(cfg, env)
@@ -92,10 +99,26 @@ class UniformVelocityCommand(CommandTerm):
         steer = torch.where(self.is_standing_env, torch.zeros_like(steer), steer)
         self.vel_command_b[:, 2] = torch.where(self.is_heading_env, steer, self.vel_command_b[:, 2])
 
-    def update_metrics(self, ending: torch.Tensor) -> None:
+    def tracking_errors(self) -> dict[str, torch.Tensor]:
+        """Per-world ``[N]``: the xy velocity error in the base's yaw frame [m/s] and the yaw rate error [rad/s]."""
         data = self.env.scene[self.cfg.entity_name].data
         lin_b = lm.yaw_apply_inverse(data.root_quat_w, data.root_lin_vel_w)
-        xy = (self.vel_command_b[:, :2] - lin_b[:, :2]).norm(dim=-1)
-        yaw = (self.vel_command_b[:, 2] - data.root_ang_vel_w[:, 2]).abs()
-        self.metrics["error_vel_xy"].copy_(torch.where(ending, self.metrics["error_vel_xy"], xy))
-        self.metrics["error_vel_yaw"].copy_(torch.where(ending, self.metrics["error_vel_yaw"], yaw))
+        return {
+            "error_vel_xy": (self.vel_command_b[:, :2] - lin_b[:, :2]).norm(dim=-1),
+            "error_vel_yaw": (self.vel_command_b[:, 2] - data.root_ang_vel_w[:, 2]).abs(),
+        }
+
+    def update_metrics(self, ending: torch.Tensor) -> None:
+        for key, value in self.tracking_errors().items():
+            self.metrics[key].copy_(torch.where(ending, self.metrics[key], value))
+
+    def command_layout(self) -> dict:
+        """What a deployment stack fills this command with (the export's ``command_layout``, keyed by the term's
+        name): its columns in order and their training ranges. With ``heading_command`` the yaw rate was steered
+        to a heading in training; a deployed robot is given the rate itself."""
+        r = self.cfg.ranges
+        return {
+            "type": "velocity", "names": list(COMMAND_NAMES),
+            "ranges": [list(r.lin_vel_x), list(r.lin_vel_y), list(r.ang_vel_z)],
+            "heading_command": bool(self.cfg.heading_command),
+        }  # fmt: skip
