@@ -111,6 +111,23 @@ def test_height_scan_on_stairs_reads_each_steps_height(env):
     torch.testing.assert_close(_scan(env), torch.full((env.num_envs, 6), base_z - step), atol=1e-4, rtol=0)
 
 
+def test_the_base_height_termination_measures_from_the_ground_under_the_base(env):
+    from locomimic.managers import TerminationTermCfg
+
+    term = mdp.root_terrain_height_below(TerminationTermCfg(func=mdp.root_terrain_height_below), env)
+    gen = env.scene.terrain
+    rings, step, _ = stairs_layout(STAIRS, gen.tile_difficulty[1], GEN.size)
+    top = (rings + 1) * float(step)  # the stairs' centre platform, 0.45 m up
+    for (row, col), ground in (((0, 0), 0.0), ((1, 1), top)):
+        cx, cy = gen.tile_center(row, col)
+        for over, low in ((0.25, True), (0.35, False)):
+            _place(env, [cx, cy, ground + over])
+            assert term(env, minimum_height=0.3).tolist() == [low] * env.num_envs, (row, col, over)
+    # 0.25 m over the platform is 0.7 m over z = 0: the plain root height sees no fall there
+    _place(env, [cx, cy, top + 0.25])
+    assert term(env, minimum_height=0.3).all() and not mdp.root_height_below(env, minimum_height=0.3).any()
+
+
 def test_terrain_curriculum_moves_worlds_up_and_down_on_scripted_distances():
     env = _env(num_envs=4, generator=TerrainGeneratorCfg(**{**GEN.__dict__, "max_init_level": 1, "seed": 5}))
     origins = env.scene.terrain_origins(env.device)

@@ -92,19 +92,30 @@ def test_rough_env_scans_the_terrain_and_logs_the_mean_level():
     assert "Curriculum/terrain_levels" in logged
 
 
+def _feet(num_envs: int):
+    """A :class:`mdp.FootContact` over two feet on flat ground at z = 0."""
+    feet = mdp.FootContact.__new__(mdp.FootContact)
+    feet.site_ids, feet.entity_name = [0, 1], "robot"
+    feet.rays = SimpleNamespace(ground_z=lambda points: torch.zeros(points.shape[:2]))
+    feet._start = torch.zeros(num_envs, 2, 3)
+    return feet
+
+
+def _feet_env(feet_pos, cmd, feet_vel=None):
+    data = SimpleNamespace(site_pos_w=feet_pos, site_lin_vel_w=feet_vel)
+    return SimpleNamespace(
+        device=torch.device("cpu"), step_dt=0.02, scene={"robot": SimpleNamespace(data=data)},
+        command_manager=SimpleNamespace(get_command=lambda name: cmd),
+    )
+
+
 def test_feet_air_time_pays_a_long_step_at_landing_and_nothing_while_standing():
     term = mdp.feet_air_time.__new__(mdp.feet_air_time)
-    term._sites = [0, 1]
-    term.rays = SimpleNamespace(ground_z=lambda points: torch.zeros(points.shape[:2]))  # flat ground at z = 0
+    term.feet = _feet(2)
     term.air_time = torch.zeros(2, 2)
     term.in_contact = torch.ones(2, 2, dtype=torch.bool)
     feet = torch.zeros(2, 2, 3)
-    cmd = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])  # world 1 is told to stand
-    env = SimpleNamespace(
-        device=torch.device("cpu"), step_dt=0.02,
-        scene={"robot": SimpleNamespace(data=SimpleNamespace(site_pos_w=feet))},
-        command_manager=SimpleNamespace(get_command=lambda name: cmd),
-    )
+    env = _feet_env(feet, torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]))  # world 1 is told to stand
     paid = []
     for k in range(30):  # the left foot 10 cm up for 25 steps (0.5 s), then down
         feet[:, 0, 2] = 0.1 if k < 25 else 0.0
@@ -115,3 +126,24 @@ def test_feet_air_time_pays_a_long_step_at_landing_and_nothing_while_standing():
     assert paid[:, 1].abs().sum() == 0  # standing: nothing
     term.reset(torch.tensor([True, False]))
     assert term.air_time[0].sum() == 0
+
+
+def test_feet_slip_is_the_squared_speed_of_the_feet_on_the_ground_while_moving():
+    term = mdp.feet_slip.__new__(mdp.feet_slip)
+    term.feet = _feet(3)
+    feet = torch.tensor([[[0.0, 0.0, 0.01], [0.0, 0.0, 0.1]]] * 3)  # left on the ground, right 10 cm up
+    vel = torch.tensor([[[0.3, 0.4, 0.2], [2.0, 0.0, 0.0]]] * 3)  # the left slides at 0.5 m/s (z does not count)
+    cmd = torch.tensor([[0.5, 0.0, 0.0], [0.0, 0.0, 0.04], [0.0, 0.0, 0.0]])  # moving, below threshold, standing
+    got = term(_feet_env(feet, cmd, vel), site_names=("l", "r"), command_threshold=0.05)
+    torch.testing.assert_close(got, torch.tensor([0.25, 0.0, 0.0]))
+
+
+def test_the_tasks_carry_the_slip_torque_acceleration_and_base_height_terms():
+    from locomimic.tasks.velocity.velocity_env_cfg import VelocityFlatEnvCfg, VelocityRoughEnvCfg
+
+    for cfg in (VelocityFlatEnvCfg(), VelocityRoughEnvCfg()):
+        weights = {name: term.weight for name, term in cfg.rewards.items()}
+        assert weights["feet_slip"] == -0.1
+        assert weights["joint_torques_l2"] == -1.5e-7 and weights["joint_acc_l2"] == -1.25e-7
+        low = cfg.terminations["base_too_low"]
+        assert low.func is mdp.root_terrain_height_below and low.params["minimum_height"] == 0.3 and not low.time_out

@@ -121,10 +121,11 @@ def joint_pos_out_of_bounds(s: DeployState, bounds: list[float], entity_cfg: dic
     return bool(((q < bounds[0]) | (q > bounds[1])).any())
 
 
-def root_terrain_height_below(s: DeployState, minimum_height: float, geom_groups=(0,), **_) -> bool:
+def root_terrain_height_below(s: DeployState, minimum_height: float, ray_height: float = 20.0, geom_groups=(0,),
+                              **_) -> bool:  # fmt: skip
     """The root is less than ``minimum_height`` over the ground right under it (``mdp.root_terrain_height_below``)."""
     pos = s.robot.root_pos_w
-    ground = s.robot.ground_z(pos[None] + np.array([0.0, 0.0, 20.0]), tuple(geom_groups))[0]
+    ground = s.robot.ground_z(pos[None] + np.array([0.0, 0.0, ray_height]), tuple(geom_groups))[0]
     return bool(pos[2] - np.nan_to_num(ground, nan=-np.inf) < minimum_height)
 
 

@@ -15,7 +15,8 @@ from locomimic.utils import math as lm
 _ROBOT = SceneEntityCfg("robot")
 
 __all__ = [
-    "feet_air_time", "flat_orientation_l2", "joint_deviation_l2", "track_ang_vel_z_exp", "track_lin_vel_xy_exp",
+    "FootContact", "feet_air_time", "feet_slip", "flat_orientation_l2", "joint_deviation_l2", "track_ang_vel_z_exp",
+    "track_lin_vel_xy_exp",
 ]
 
 
@@ -46,34 +47,51 @@ def joint_deviation_l2(env, entity_cfg: SceneEntityCfg = _ROBOT) -> torch.Tensor
     return (data.joint_pos - data.default_joint_pos)[:, entity_cfg.joint_ids].square().sum(-1)
 
 
+class FootContact:
+    """Which feet touch the ground: ``in_contact(env, contact_height)`` ``[num_envs, F]`` bool is set where a foot
+    site is within ``contact_height`` [m] of the terrain right under it (one downward terrain ray per site, so the
+    same rule holds on the plane and on generated terrain)."""
+
+    def __init__(self, env, site_names: tuple[str, ...], entity_cfg: SceneEntityCfg, owner: str):
+        ids, _ = env.scene[entity_cfg.name].find_sites(site_names)
+        if not ids:
+            raise ValueError(f"{owner}: site_names {site_names!r} match no site")
+        self.site_ids = list(ids)
+        self.entity_name = entity_cfg.name
+        self.rays = TerrainRays(env, len(ids))
+        self._start = torch.zeros(env.num_envs, len(ids), 3, device=env.device)  # the rays' starts, reused
+
+    def in_contact(self, env, contact_height: float) -> torch.Tensor:
+        foot_w = env.scene[self.entity_name].data.site_pos_w[:, self.site_ids]  # [N, F, 3]
+        self._start.copy_(foot_w)
+        self._start[..., 2] += 0.5  # the rays start above the foot
+        clearance = foot_w[..., 2] - self.rays.ground_z(self._start)
+        return torch.nan_to_num(clearance, nan=1.0) < contact_height
+
+
+def _moving(env, command_name: str, threshold: float) -> torch.Tensor:
+    """``[num_envs]`` bool: the velocity command asks for more than ``threshold`` (its norm over x, y and yaw rate)."""
+    return env.command_manager.get_command(command_name)[:, :3].norm(dim=-1) > threshold
+
+
 class feet_air_time:
     """Reward steps of at least ``threshold`` seconds (Isaac Lab's biped rule): when a foot lands, it earns
     ``min(air_time, threshold_max) - threshold``; nothing while the command asks to stand (``|cmd| < 0.1``).
 
-    A foot is in contact when its site is within ``contact_height`` [m] of the terrain under it.
+    A foot is in contact when its site is within ``contact_height`` [m] of the terrain under it (:class:`FootContact`).
     """
 
     def __init__(self, cfg, env):
         entity_cfg = cfg.params.get("entity_cfg", _ROBOT)
-        ids, _ = env.scene[entity_cfg.name].find_sites(cfg.params["site_names"])
-        if not ids:
-            raise ValueError(f"feet_air_time: site_names {cfg.params['site_names']!r} match no site")
-        self._sites = list(ids)
-        self.rays = TerrainRays(env, len(ids))
-        self.air_time = torch.zeros(env.num_envs, len(ids), device=env.device)
-        self.in_contact = torch.ones(env.num_envs, len(ids), dtype=torch.bool, device=env.device)
+        self.feet = FootContact(env, cfg.params["site_names"], entity_cfg, "rewards feet_air_time")
+        f = len(self.feet.site_ids)
+        self.air_time = torch.zeros(env.num_envs, f, device=env.device)
+        self.in_contact = torch.ones(env.num_envs, f, dtype=torch.bool, device=env.device)
 
     def reset(self, env_mask: torch.Tensor) -> None:
         m = env_mask.unsqueeze(-1)
         self.air_time.copy_(torch.where(m, torch.zeros_like(self.air_time), self.air_time))
         self.in_contact.copy_(torch.where(m, torch.ones_like(self.in_contact), self.in_contact))
-
-    def contact(self, env, entity_cfg: SceneEntityCfg, contact_height: float) -> torch.Tensor:
-        foot_w = env.scene[entity_cfg.name].data.site_pos_w[:, self._sites]  # [N, F, 3]
-        start = foot_w.clone()
-        start[..., 2] += 0.5  # the rays start above the foot
-        clearance = foot_w[..., 2] - self.rays.ground_z(start)
-        return torch.nan_to_num(clearance, nan=1.0) < contact_height
 
     def __call__(
         self,
@@ -85,10 +103,32 @@ class feet_air_time:
         command_name: str = "base_velocity",
         entity_cfg: SceneEntityCfg = _ROBOT,
     ) -> torch.Tensor:
-        contact = self.contact(env, entity_cfg, contact_height)
+        contact = self.feet.in_contact(env, contact_height)
         landing = contact & ~self.in_contact
         earned = ((self.air_time.clamp_max(threshold_max) - threshold) * landing).sum(-1)
-        self.air_time.copy_(torch.where(contact, torch.zeros_like(self.air_time), self.air_time + env.step_dt))
+        self.air_time.add_(env.step_dt).masked_fill_(contact, 0.0)
         self.in_contact.copy_(contact)
-        moving = env.command_manager.get_command(command_name)[:, :3].norm(dim=-1) > 0.1
-        return earned * moving
+        return earned * _moving(env, command_name, 0.1)
+
+
+class feet_slip:
+    """Penalty on feet sliding: the sum over the feet in contact of their site's squared xy speed [m^2/s^2], while
+    the command asks to move by more than ``command_threshold`` (mjlab's ``feet_slip``; contact as in
+    :class:`FootContact`), ``[num_envs]``."""
+
+    def __init__(self, cfg, env):
+        entity_cfg = cfg.params.get("entity_cfg", _ROBOT)
+        self.feet = FootContact(env, cfg.params["site_names"], entity_cfg, "rewards feet_slip")
+
+    def __call__(
+        self,
+        env,
+        site_names: tuple[str, ...],
+        contact_height: float = 0.02,
+        command_threshold: float = 0.05,
+        command_name: str = "base_velocity",
+        entity_cfg: SceneEntityCfg = _ROBOT,
+    ) -> torch.Tensor:
+        contact = self.feet.in_contact(env, contact_height)
+        speed_sq = env.scene[entity_cfg.name].data.site_lin_vel_w[:, self.feet.site_ids, :2].square().sum(-1)
+        return (speed_sq * contact).sum(-1) * _moving(env, command_name, command_threshold)

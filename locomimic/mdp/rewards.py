@@ -8,7 +8,10 @@ from locomimic.scene import SceneEntityCfg
 
 _ROBOT = SceneEntityCfg("robot")
 
-__all__ = ["action_rate_l2", "action_l2", "is_alive", "is_terminated", "joint_pos_limits", "joint_vel_l2"]
+__all__ = [
+    "action_rate_l2", "action_l2", "is_alive", "is_terminated", "joint_acc_l2", "joint_pos_limits", "joint_torques_l2",
+    "joint_vel_l2",
+]
 
 
 def is_alive(env) -> torch.Tensor:
@@ -30,6 +33,16 @@ def action_l2(env) -> torch.Tensor:
 
 def joint_vel_l2(env, entity_cfg: SceneEntityCfg = _ROBOT) -> torch.Tensor:
     return env.scene[entity_cfg.name].data.joint_vel[:, entity_cfg.joint_ids].square().sum(-1)
+
+
+def joint_acc_l2(env, entity_cfg: SceneEntityCfg = _ROBOT) -> torch.Tensor:
+    """Squared joint accelerations of the last physics substep [rad^2/s^4], summed over the selected joints."""
+    return env.scene[entity_cfg.name].data.joint_acc[:, entity_cfg.joint_ids].square().sum(-1)
+
+
+def joint_torques_l2(env, entity_cfg: SceneEntityCfg = _ROBOT) -> torch.Tensor:
+    """Squared actuator torques on the selected joints [N^2 m^2], summed (the last physics substep's)."""
+    return env.scene[entity_cfg.name].data.applied_torque[:, entity_cfg.joint_ids].square().sum(-1)
 
 
 def joint_pos_limits(env, entity_cfg: SceneEntityCfg = _ROBOT) -> torch.Tensor:

@@ -1,4 +1,5 @@
-"""Terms of generated terrain: the reset onto a world's tile, the terrain-level curriculum, the height scan.
+"""Terms of generated terrain: the reset onto a world's tile, the terrain-level curriculum, the height scan, the
+termination on a base too low over the terrain.
 
 The height scan imports warp when an env builds it (configs import no simulator).
 """
@@ -13,7 +14,7 @@ from locomimic.utils import math as lm
 
 _ROBOT = SceneEntityCfg("robot")
 
-__all__ = ["TerrainRays", "height_scan", "reset_root_state_on_terrain", "terrain_levels_vel"]
+__all__ = ["TerrainRays", "height_scan", "reset_root_state_on_terrain", "root_terrain_height_below", "terrain_levels_vel"]
 
 
 def reset_root_state_on_terrain(
@@ -142,3 +143,28 @@ class height_scan:
         points[..., 2] = pos_w[:, 2:3] + ray_height
         scan = pos_w[:, 2:3] - self.rays.ground_z(points) - offset
         return torch.nan_to_num(scan, nan=max_height)
+
+
+class root_terrain_height_below:
+    """Termination: the root is less than ``minimum_height`` [m] over the terrain right under it (one downward
+    ray per world through the root's xy, seeing the geoms of ``geom_groups``), ``[num_envs]`` bool. Unlike
+    :func:`~locomimic.mdp.root_height_below`, a base standing in a pit or on a stair platform is measured from the
+    ground it stands on. A ray that hits nothing (off the terrain) never terminates."""
+
+    def __init__(self, cfg, env):
+        self.rays = TerrainRays(env, 1, cfg.params.get("geom_groups", (0,)))
+        self._start = torch.zeros(env.num_envs, 1, 3, device=env.device)  # the rays' starts, reused
+
+    def __call__(
+        self,
+        env,
+        minimum_height: float,
+        ray_height: float = 20.0,
+        geom_groups: tuple[int, ...] = (0,),
+        entity_cfg: SceneEntityCfg = _ROBOT,
+    ) -> torch.Tensor:
+        pos_w = env.scene[entity_cfg.name].data.root_pos_w  # [N, 3]
+        self._start.copy_(pos_w.unsqueeze(1))
+        self._start[..., 2] += ray_height
+        height = pos_w[:, 2] - self.rays.ground_z(self._start)[:, 0]
+        return height < minimum_height  # NaN (no hit) compares False

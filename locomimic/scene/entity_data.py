@@ -155,6 +155,11 @@ class EntityData:
         return self._d.qacc[:, self.joint_dof_adr]
 
     @property
+    def applied_torque(self) -> torch.Tensor:  # [N, J]
+        """The actuators' generalized force on each joint [N m or N] (``qfrc_actuator`` at its dof)."""
+        return self._d.qfrc_actuator[:, self.joint_dof_adr]
+
+    @property
     def actuator_force(self) -> torch.Tensor:  # [N, A]
         return self._d.actuator_force[:, self.actuator_ids]
 

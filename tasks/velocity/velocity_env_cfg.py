@@ -102,6 +102,11 @@ _HIPS = SceneEntityCfg("robot", joint_names=(r".*_hip_yaw_joint", r".*_hip_roll_
 _ARMS = SceneEntityCfg("robot", joint_names=(r".*_shoulder_.*", r".*_elbow_joint", r".*_wrist_.*"))
 _WAIST = SceneEntityCfg("robot", joint_names=(r"waist_.*",))
 _ANKLES = SceneEntityCfg("robot", joint_names=(r".*_ankle_pitch_joint", r".*_ankle_roll_joint"))
+_LEGS = SceneEntityCfg("robot", joint_names=(r".*_hip_.*", r".*_knee_joint", r".*_ankle_.*"))
+_HIPS_KNEES = SceneEntityCfg("robot", joint_names=(r".*_hip_.*", r".*_knee_joint"))
+MIN_BASE_HEIGHT = 0.3
+"""[m] over the terrain under the base: a fall (the G1's pelvis stands at 0.76 m; the highest step of the rough grid
+is 0.23 m), ours: neither Isaac Lab's nor mjlab's G1 task ends on the base height."""
 
 
 @dataclass(kw_only=True)
@@ -151,10 +156,17 @@ class VelocityFlatEnvCfg(ManagerBasedRlEnvCfg):
             "undesired_contacts": RewardTermCfg(
                 func=mdp.undesired_contacts, weight=-1.0, params={"body_names": UNDESIRED_CONTACT_BODIES, "threshold": 1.0}
             ),
+            "feet_slip": RewardTermCfg(
+                func=mdp.feet_slip, weight=-0.1, params={**_CMD, "site_names": FOOT_SITE_NAMES, "command_threshold": 0.05}
+            ),
+            "joint_torques_l2": RewardTermCfg(func=mdp.joint_torques_l2, weight=-1.5e-7, params={"entity_cfg": _LEGS}),
+            "joint_acc_l2": RewardTermCfg(func=mdp.joint_acc_l2, weight=-1.25e-7, params={"entity_cfg": _HIPS_KNEES}),
         }
     )
     """Isaac Lab's ``G1Rewards`` (its L1 joint deviations as L2 here), plus its base config's undesired-contact
-    penalty (-1 per body touching with more than 1 N) on the hips, thighs and knees."""
+    penalty (-1 per body touching with more than 1 N) on the hips, thighs and knees; mjlab's G1 ``foot_slip``
+    (-0.1, squared sole-site speed in contact, while the command moves); Isaac Lab's G1 rough torque (-1.5e-7, hips,
+    knees, ankles) and acceleration (-1.25e-7, hips and knees) penalties (mjlab's G1 task has neither)."""
     terminations: dict[str, TerminationTermCfg | None] = field(
         default_factory=lambda: {
             "time_out": TerminationTermCfg(func=mdp.time_out, time_out=True),
@@ -162,10 +174,14 @@ class VelocityFlatEnvCfg(ManagerBasedRlEnvCfg):
             "base_contact": TerminationTermCfg(
                 func=mdp.illegal_contact, params={"body_names": ("pelvis", "torso_link"), "threshold": 1.0}
             ),
+            "base_too_low": TerminationTermCfg(
+                func=mdp.root_terrain_height_below, params={"minimum_height": MIN_BASE_HEIGHT}
+            ),
         }
     )
-    """The time limit and a fall: the base tilted past 70 degrees (mjlab's ``fell_over``) or the pelvis or torso
-    touching anything with more than 1 N (Isaac Lab's ``base_contact``)."""
+    """The time limit and a fall: the base tilted past 70 degrees (mjlab's ``fell_over``), the pelvis or torso
+    touching anything with more than 1 N (Isaac Lab's ``base_contact``), or the base less than 0.3 m over the
+    terrain under it (:data:`MIN_BASE_HEIGHT`)."""
     events: dict[str, EventTermCfg | None] = field(
         default_factory=lambda: {
             "reset_base": EventTermCfg(
