@@ -1,9 +1,13 @@
-"""The G1 velocity tasks: registered, tracking kernels 1 at perfect tracking, the rough env's observations and
-curriculum, and a 2-iteration PPO run of each task through the train command."""
+"""The G1 velocity tasks: registered, tracking kernels 1 at perfect tracking, the feet terms, the rough env's
+observations and curriculum, and a 2-iteration PPO run of each task through the train command (which exports the
+policy with onnxruntime parity), followed by ``locomimic-eval`` and ``locomimic-deploy sim2sim --command``."""
 
 from __future__ import annotations
 
+import json
 import math
+import subprocess
+import sys
 from types import SimpleNamespace
 
 import pytest
@@ -13,8 +17,10 @@ from hydra import compose, initialize_config_dir
 
 import locomimic
 from locomimic import mdp
+from locomimic.cli.deploy import main as deploy_main
 from locomimic.cli.train import train
 from locomimic.conf import CONF_DIR
+from locomimic.export import read_metadata
 
 TASKS = ["Velocity-Flat-G1", "Velocity-Flat-G1-Play", "Velocity-Rough-G1", "Velocity-Rough-G1-Play"]
 SMALL_TERRAIN = ["+env.scene.terrain.generator.num_rows=2", "+env.scene.terrain.generator.num_cols=3",
@@ -52,18 +58,44 @@ def _train(tmp_path, task, extra=()):
     return train(cfg, args, "ppo")
 
 
-def test_two_ppo_iterations_of_the_flat_task(tmp_path):
+def _eval_and_deploy(run, tmp_path, command: str) -> dict:
+    """``locomimic-eval`` on the run, then ``locomimic-deploy sim2sim`` on its ``policy.onnx`` (exported by the
+    train command, onnxruntime checked against torch); returns the eval result."""
+    out = tmp_path / "eval.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "locomimic.cli.eval", f"run_dir={run}", "num_envs=2", "episodes=2", "device=cpu",
+         f"output={out}"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(out.read_text())
+    assert result["episodes"] == 2 and 1 <= result["mean_length"] <= result["max_episode_length"] == 10
+    assert set(result["tracking"]) == {"error_vel_xy", "error_vel_yaw"}
+    assert result["tracking_units"] == {"error_vel_xy": "m/s", "error_vel_yaw": "rad/s"}
+    report = tmp_path / "sim2sim.json"
+    assert deploy_main(["sim2sim", str(run / "policy.onnx"), "--command", command, "--seconds", "0.2",
+                        "--output", str(report)]) == 0  # fmt: skip
+    sim = json.loads(report.read_text())
+    assert sim["episode_steps"] >= 1 and set(sim["tracking"]) == {"error_vel_xy", "error_vel_yaw"}
+    assert sim["unchecked_terminations"] == []
+    return result
+
+
+def test_two_ppo_iterations_of_the_flat_task_then_eval_and_sim2sim(tmp_path):
     run = _train(tmp_path, "Velocity-Flat-G1")
     agent = yaml.safe_load((run / "config.yaml").read_text())["agent"]
     assert agent["actor"]["hidden_dims"] == [256, 128, 128] and agent["algorithm"]["entropy_coef"] == 0.01
     assert (run / "model_2.pt").is_file()
+    _eval_and_deploy(run, tmp_path, "vx=0.5,vy=0,wz=0.3")
 
 
-def test_two_ppo_iterations_of_the_rough_task(tmp_path):
+def test_two_ppo_iterations_of_the_rough_task_then_eval_and_sim2sim(tmp_path):
     run = _train(tmp_path, "Velocity-Rough-G1", SMALL_TERRAIN)
     agent = yaml.safe_load((run / "config.yaml").read_text())["agent"]
     assert agent["actor"]["hidden_dims"] == [512, 256, 128]
     assert (run / "model_2.pt").is_file()
+    assert read_metadata(run / "policy.onnx")["terrain"] == "generated"  # sim2sim stands it on flat ground
+    _eval_and_deploy(run, tmp_path, "vx=0.3")  # the height scan's twin reads the plane
 
 
 def test_rough_env_scans_the_terrain_and_logs_the_mean_level():

@@ -74,7 +74,7 @@ def parse_command(spec: str, names: tuple[str, ...] = VELOCITY_NAMES) -> Command
         where = f"{path}: entry {k}"
         if "t" not in row:
             raise ConfigError(f"{where}: field 't' (its start time [s]) is missing")
-        t = _number(row.pop("t"), f"{where} field 't'")
+        t = _number(row.pop("t"), f"{where}: field 't'")
         if k == 0 and t != 0.0:
             raise ConfigError(f"{where}: field 't' is {t:g}, expected the first entry at 0")
         if k > 0 and not t > times[-1]:
@@ -84,21 +84,21 @@ def parse_command(spec: str, names: tuple[str, ...] = VELOCITY_NAMES) -> Command
     return CommandSchedule(str(path), np.array(times), np.stack(values), names)
 
 
-def _pairs(spec: str) -> dict[str, str]:
-    out: dict[str, str] = {}
+def _pairs(spec: str) -> list[tuple[str, str]]:
+    out = []
     for part in spec.split(","):
         key, sep, value = part.partition("=")
         if not sep or not key.strip():
             raise ConfigError(f"--command {spec!r}: {part!r} is not key=value (e.g. vx=0.5,vy=0,wz=0.3)")
-        out[key.strip()] = value.strip()
+        out.append((key.strip(), value.strip()))
     return out
 
 
-def _entry(row: dict, names: tuple[str, ...], where: str) -> np.ndarray:
-    """One command ``[C]`` from a mapping of column (or short) names to numbers; columns left out are 0."""
+def _entry(items, names: tuple[str, ...], where: str) -> np.ndarray:
+    """One command ``[C]`` from ``(column or short name, number)`` pairs (or a mapping); columns left out are 0."""
     values = dict.fromkeys(names, 0.0)
     seen: set[str] = set()
-    for key, raw in row.items():
+    for key, raw in items.items() if isinstance(items, dict) else items:
         name = SHORT_NAMES.get(str(key), str(key))
         if name not in values:
             short = [k for k, v in SHORT_NAMES.items() if v in names]
@@ -107,7 +107,7 @@ def _entry(row: dict, names: tuple[str, ...], where: str) -> np.ndarray:
         if name in seen:
             raise ConfigError(f"{where}: field {key!r} is given twice")
         seen.add(name)
-        values[name] = _number(raw, f"{where} field {key!r}")
+        values[name] = _number(raw, f"{where}: field {key!r}")
     return np.array([values[n] for n in names])
 
 

@@ -1,6 +1,7 @@
 """The robot of a policy file in classic MuJoCo: its MJCF, a floor, and PD actuators from the metadata.
 
-The MJCF is the one embedded in the metadata (``robot_mjcf``, written by the export with the training
+The robot stands on a plane at z = 0 (a policy trained on generated terrain too: sim2sim checks it on
+flat ground). The MJCF is the one embedded in the metadata (``robot_mjcf``, written by the export with the training
 physics options and a keyframe ``init``) or a file it names (``robot_mjcf_file``, relative to the
 policy file); ``mjcf=`` overrides both. Actuators already in the MJCF are removed: one position
 actuator per ``joint_names`` entry, in that order, gets its ``kp``, ``kd`` and effort limit from the
@@ -81,7 +82,8 @@ class DeployRobot:
             if math.isfinite(e):
                 act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
                 act.forcerange = [-e, e]
-        if meta.props.get("terrain", "plane") == "plane":  # the training terrain: a plane at z = 0
+        # the training terrain: a plane at z = 0; a generated one is stood in for by flat ground of its friction
+        if meta.props.get("terrain", "plane") in ("plane", "generated"):
             friction = meta.floats("terrain_friction") if "terrain_friction" in meta else [1.0, 0.005, 0.0001]
             spec.worldbody.add_geom(
                 name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=(0.0, 0.0, 0.05), contype=1, conaffinity=1,
