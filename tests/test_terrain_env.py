@@ -165,3 +165,30 @@ def test_rays_of_groups_with_moving_geoms_follow_them(env):
     for x_offset, z in ((0.0, 1.0), (0.7, 2.5)):
         _place(env, [centre[0] + x_offset, centre[1], z])
         torch.testing.assert_close(term(env, **params), torch.full((env.num_envs, 9), -0.1), atol=1e-4, rtol=0)
+
+
+def test_the_memory_estimate_counts_the_ray_bvh_as_warp_s_tracker_sees_it(env):
+    """A world's share of a ray context (its bounds and its BVH's native nodes, which warp's allocation tracker
+    sees) against :func:`ray_bytes_per_world`: never below, at most 1.2x (the estimate also counts CUDA's build
+    arrays); and the env's estimate carries it for the height scan's groups."""
+    import warp as wp
+    import warp._src.context as warp_context
+
+    import mujoco_warp as mjw
+    from locomimic.envs.manager_based_rl_env import ray_geom_groups
+    from locomimic.sim.memory import ray_bytes_per_world
+
+    model = env.scene.mj_model
+    held = {}
+    for n in (2, 6):
+        with wp.ScopedMemoryTracker("rays", print=False), wp.ScopedDevice("cpu"):
+            core = warp_context.runtime.core
+            before = core.wp_alloc_tracker_get_current_bytes()
+            context = mjw.create_render_context(model, nworld=n, cam_active=[], enabled_geom_groups=[0],
+                                                render_rgb=False, render_depth=False)  # fmt: skip
+            held[n] = core.wp_alloc_tracker_get_current_bytes() - before
+            del context
+    measured, estimate = (held[6] - held[2]) / 4, ray_bytes_per_world(model, (0,))
+    assert sum(int(g) == 0 for g in model.geom_group) == 10  # the height field and the stairs' 9 boxes
+    assert measured <= estimate <= 1.2 * measured, (measured, estimate)
+    assert ray_geom_groups(env.cfg) == {(0,)}

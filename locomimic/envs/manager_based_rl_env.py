@@ -45,7 +45,7 @@ from locomimic.managers import (
 )
 from locomimic.scene import Scene
 from locomimic.sim import Simulation
-from locomimic.sim.memory import sim_bytes_per_world
+from locomimic.sim.memory import ray_bytes_per_world, sim_bytes_per_world
 from locomimic.utils.memory import check_fits
 
 logger = logging.getLogger(__name__)
@@ -58,9 +58,24 @@ observation groups and their noise, the managers' per-world buffers, the command
 temporaries. Measured: G1 tracking 17 kB a world beside the sim (this allows 33 kB), Cartpole under 1 kB (2.8)."""
 
 
+def ray_geom_groups(cfg: ManagerBasedRlEnvCfg) -> set[tuple[int, ...]]:
+    """The geom groups of each ray context the env's terms will share: one per distinct set, from the terms whose
+    function says which it casts against (``ray_geom_groups(params)``, e.g. the height scan)."""
+    groups = [g for g in cfg.observations.values() if g is not None]
+    terms = [t for g in groups for t in g.terms.values()]
+    terms += [*cfg.rewards.values(), *cfg.terminations.values(), *cfg.curriculum.values()]
+    out = set()
+    for term in (t for t in terms if t is not None):
+        of = getattr(term.func, "ray_geom_groups", None)
+        if callable(of):
+            out.add(tuple(sorted(of(term.params))))
+    return out
+
+
 def estimate_bytes_per_world(cfg: ManagerBasedRlEnvCfg, scene: Scene) -> int:
     """Device bytes one world of ``cfg`` takes: the sim's (its data, the scratch of the captured substeps, the
-    randomized model fields, :func:`~locomimic.sim.memory.sim_bytes_per_world`) and the env's own buffers
+    randomized model fields, :func:`~locomimic.sim.memory.sim_bytes_per_world`), the ray terms' BVHs
+    (:func:`~locomimic.sim.memory.ray_bytes_per_world`, one per set of geom groups) and the env's own buffers
     (:data:`ENV_COPIES_OF_STATE`). Allocates nothing that grows with ``num_envs``."""
     m = scene.mj_model
     fields = list(cfg.sim.extra_model_fields)
@@ -69,8 +84,9 @@ def estimate_bytes_per_world(cfg: ManagerBasedRlEnvCfg, scene: Scene) -> int:
         if isinstance(term.params.get("field"), str):  # mdp.randomize_field
             fields.append(term.params["field"])
     sim = sim_bytes_per_world(m, scene.mj_data, cfg.sim, cfg.decimation, fields)
+    rays = sum(ray_bytes_per_world(m, groups) for groups in ray_geom_groups(cfg))
     state = m.nq + m.nv + m.nu + 13 * m.nbody + m.nsensordata
-    return sim + 4 * ENV_COPIES_OF_STATE * int(state)
+    return sim + rays + 4 * ENV_COPIES_OF_STATE * int(state)
 
 
 class ManagerBasedRlEnv:

@@ -69,6 +69,11 @@ class FootContact:
         return torch.nan_to_num(clearance, nan=1.0) < contact_height
 
 
+def _ground_groups(params: dict) -> tuple[int, ...]:
+    """The geom groups :class:`FootContact`'s rays see (the env's memory estimate counts their BVH)."""
+    return (0,)
+
+
 def _moving(env, command_name: str, threshold: float) -> torch.Tensor:
     """``[num_envs]`` bool: the velocity command asks for more than ``threshold`` (its norm over x, y and yaw rate)."""
     return env.command_manager.get_command(command_name)[:, :3].norm(dim=-1) > threshold
@@ -80,6 +85,8 @@ class feet_air_time:
 
     A foot is in contact when its site is within ``contact_height`` [m] of the terrain under it (:class:`FootContact`).
     """
+
+    ray_geom_groups = staticmethod(_ground_groups)
 
     def __init__(self, cfg, env):
         entity_cfg = cfg.params.get("entity_cfg", _ROBOT)
@@ -115,6 +122,8 @@ class feet_slip:
     """Penalty on feet sliding: the sum over the feet in contact of their site's squared xy speed [m^2/s^2], while
     the command asks to move by more than ``command_threshold`` (mjlab's ``feet_slip``; contact as in
     :class:`FootContact`), ``[num_envs]``."""
+
+    ray_geom_groups = staticmethod(_ground_groups)
 
     def __init__(self, cfg, env):
         entity_cfg = cfg.params.get("entity_cfg", _ROBOT)

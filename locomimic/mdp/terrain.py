@@ -119,6 +119,11 @@ class height_scan:
     default ``geom_groups=(0,)`` sees the ground only. A ray that hits nothing reads ``max_height``.
     """
 
+    @staticmethod
+    def ray_geom_groups(params: dict) -> tuple[int, ...]:
+        """The groups its rays see (the env's memory estimate counts their BVH)."""
+        return tuple(params.get("geom_groups", (0,)))
+
     def __init__(self, cfg, env):
         p = cfg.params
         offsets = grid_pattern(p.get("size", (1.6, 1.0)), p.get("resolution", 0.1)).to(env.device)  # [R, 2]
@@ -150,6 +155,8 @@ class root_terrain_height_below:
     ray per world through the root's xy, seeing the geoms of ``geom_groups``), ``[num_envs]`` bool. Unlike
     :func:`~locomimic.mdp.root_height_below`, a base standing in a pit or on a stair platform is measured from the
     ground it stands on. A ray that hits nothing (off the terrain) never terminates."""
+
+    ray_geom_groups = staticmethod(height_scan.ray_geom_groups)
 
     def __init__(self, cfg, env):
         self.rays = TerrainRays(env, 1, cfg.params.get("geom_groups", (0,)))

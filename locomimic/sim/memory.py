@@ -12,6 +12,10 @@ Per world, three parts (measured with warp's CPU allocator on Cartpole and the G
   within +10% (G1: 36.4 kB estimated, 33.1 kB allocated) to +17% (Cartpole: 1.45 / 1.24 kB).
 - per-world copies of randomized model fields (:meth:`Simulation.expand_model_fields`), counted at
   MuJoCo's float64 (warp's are float32: an over-estimate, and small).
+
+Beside the sim, the env's ray terms (``locomimic.mdp.TerrainRays``) keep one ``mujoco_warp`` render context per set
+of geom groups, whose scene BVH spans every world: :func:`ray_bytes_per_world` is its formula, checked against
+warp's allocation tracker (``wp.ScopedMemoryTracker``, which sees the BVH's native nodes too) on the CPU.
 """
 
 from __future__ import annotations
@@ -76,3 +80,21 @@ def sim_bytes_per_world(mj_model: mujoco.MjModel, mj_data: mujoco.MjData, cfg: S
     fields = sum(getattr(mj_model, name).nbytes for name in dict.fromkeys(model_fields) if hasattr(mj_model, name))
     copies = substeps if cfg.use_graph else 1
     return data_bytes_per_world(mj_model, mj_data, cfg) + copies * scratch_bytes_per_world(mj_model, cfg) + fields
+
+
+RAY_BYTES_PER_GEOM = 12 + 12 + 4 + 4 + 2 * (2 * 16 + 3 * 4)
+"""Bytes a world adds per geom a ray context sees: its bounds (``lower``, ``upper``: vec3) and BVH group (int), the
+BVH's primitive index (int) and its two nodes (``2 n - 1`` of them for ``n`` items: lower and upper packed halves of
+16 bytes, and up to three ints each: the parent, and on CUDA the child counts and ranges of the build)."""
+RAY_BYTES_PER_CONTEXT_WORLD = 4 + 8 + 12
+"""A context's per-world arrays besides the geoms': the BVH group root (int), the segmentation (one vec2i) and the
+anti-aliasing accumulator (one vec3) of a camera-less context."""
+
+
+def ray_bytes_per_world(mj_model: mujoco.MjModel, geom_groups: Iterable[int]) -> int:
+    """Bytes one world adds to a camera-less ray context over the geoms of ``geom_groups`` (its share of the scene
+    BVH, see :data:`RAY_BYTES_PER_GEOM`). What the context holds once for all worlds (a height field's or a mesh's
+    own BVH) is not per world and not counted."""
+    groups = set(int(g) for g in geom_groups)
+    n = sum(1 for g in mj_model.geom_group if int(g) in groups)
+    return RAY_BYTES_PER_GEOM * n + RAY_BYTES_PER_CONTEXT_WORLD
