@@ -102,7 +102,8 @@ def test_sim2sim_follows_a_command_schedule(velocity, tmp_path, capsys):
     assert "vel_xy" in printed and "outside the training ranges: lin_vel_y" in printed
     csv = tmp_path / "walk.csv"
     csv.write_text("t,vx,vy,wz\n0,0.5,0,0.3\n")
-    assert main(["sim2sim", str(path), "--command", "vx=0.5,vy=0,wz=0.3", "--seconds", "0.1", "--output", str(out)]) == 0
+    inline_args = ["sim2sim", str(path), "--command", "vx=0.5,vy=0,wz=0.3", "--seconds", "0.1", "--output", str(out)]
+    assert main(inline_args) == 0
     inline = json.loads(out.read_text())
     assert main(["sim2sim", str(path), "--command", str(csv), "--seconds", "0.1", "--output", str(out)]) == 0
     assert json.loads(out.read_text())["tracking"] == inline["tracking"]  # the same command, the same episode

@@ -14,7 +14,9 @@ from locomimic.utils import math as lm
 
 _ROBOT = SceneEntityCfg("robot")
 
-__all__ = ["TerrainRays", "height_scan", "reset_root_state_on_terrain", "root_terrain_height_below", "terrain_levels_vel"]
+__all__ = [
+    "TerrainRays", "height_scan", "reset_root_state_on_terrain", "root_terrain_height_below", "terrain_levels_vel",
+]
 
 
 def reset_root_state_on_terrain(

@@ -157,7 +157,8 @@ class VelocityFlatEnvCfg(ManagerBasedRlEnvCfg):
                 func=mdp.undesired_contacts, weight=-1.0, params={"body_names": UNDESIRED_CONTACT_BODIES, "threshold": 1.0}
             ),
             "feet_slip": RewardTermCfg(
-                func=mdp.feet_slip, weight=-0.1, params={**_CMD, "site_names": FOOT_SITE_NAMES, "command_threshold": 0.05}
+                func=mdp.feet_slip, weight=-0.1,
+                params={**_CMD, "site_names": FOOT_SITE_NAMES, "command_threshold": 0.05},
             ),
             "joint_torques_l2": RewardTermCfg(func=mdp.joint_torques_l2, weight=-1.5e-7, params={"entity_cfg": _LEGS}),
             "joint_acc_l2": RewardTermCfg(func=mdp.joint_acc_l2, weight=-1.25e-7, params={"entity_cfg": _HIPS_KNEES}),
