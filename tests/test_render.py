@@ -199,5 +199,8 @@ def test_a_video_appears_whole_when_its_writer_closes(tmp_path):
     with imageio.get_reader(out) as reader:
         assert video.frames == 5 and reader.count_frames() == 5
     with VideoWriter(tmp_path / "empty.mp4", fps=10):
-        pass  # stopped before the first frame: no file
+        pass  # no frame: no file
+    with pytest.raises(KeyboardInterrupt), VideoWriter(tmp_path / "stopped.mp4", fps=10) as video:
+        video.append(np.zeros((32, 48, 3), dtype=np.uint8))
+        raise KeyboardInterrupt  # Ctrl-C half-way: no half video
     assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.mp4"]

@@ -33,7 +33,6 @@ from locomimic.deploy.motion import BakedReference, ClipReference, MotionFrame, 
 from locomimic.deploy.observations import DeployState, ObservationBuilder
 from locomimic.deploy.robot import DeployRobot
 from locomimic.utils.config import ConfigError
-from locomimic.utils.files import atomic_path
 
 
 class Sim2Sim:
@@ -161,7 +160,7 @@ class Sim2Sim:
         with contextlib.ExitStack() as outputs:
             recorder = None
             if video is not None:
-                recorder = outputs.enter_context(_Recorder(robot, outputs.enter_context(atomic_path(video))))
+                recorder = outputs.enter_context(_Recorder(robot, Path(video)))
             for k in range(steps):
                 self.give_commands(state, k)
                 action = self.act(state, k)
@@ -252,12 +251,13 @@ class _Recorder:
     with the reference drawn beside the robot as a translucent ghost (tracking); a context manager that closes it."""
 
     def __init__(self, robot: DeployRobot, path: Path, width: int = 640, height: int = 480):
-        import imageio.v2 as imageio
         import mujoco
 
-        from locomimic.utils.gl import gl_backend, offscreen_renderer
+        from locomimic.utils.gl import GHOST_RGBA, gl_backend, offscreen_renderer
+        from locomimic.utils.video import VideoWriter
 
         gl_backend()
+        self._mujoco, self._ghost_rgba = mujoco, GHOST_RGBA  # imported here: the deploy command stays light
         self.robot = robot
         self.every = max(1, int(round(0.02 / robot.step_dt)))
         self.renderer = offscreen_renderer(robot.model, width, height)
@@ -265,13 +265,10 @@ class _Recorder:
         self.camera.distance, self.camera.azimuth, self.camera.elevation = 3.5, 90.0, -10.0
         self.ghost = mujoco.MjData(robot.model)  # the reference's pose, drawn, never simulated
         self._option, self._perturb = mujoco.MjvOption(), mujoco.MjvPerturb()
-        self.writer = imageio.get_writer(str(path), fps=1.0 / (robot.step_dt * self.every), macro_block_size=1)
+        self.writer = VideoWriter(path, fps=1.0 / (robot.step_dt * self.every), field="--video")
 
     def frame(self, step: int, reference: MotionFrame | None = None) -> None:
-        import mujoco
-
-        from locomimic.utils.gl import GHOST_RGBA
-
+        mujoco = self._mujoco
         if step % self.every:
             return
         self.camera.lookat[:] = self.robot.root_pos_w
@@ -283,12 +280,12 @@ class _Recorder:
             first = scene.ngeom
             mujoco.mjv_addGeoms(model, self.ghost, self._option, self._perturb, mujoco.mjtCatBit.mjCAT_DYNAMIC, scene)
             for i in range(first, scene.ngeom):
-                scene.geoms[i].rgba[:] = GHOST_RGBA
-        self.writer.append_data(self.renderer.render())
+                scene.geoms[i].rgba[:] = self._ghost_rgba
+        self.writer.append(self.renderer.render())
 
     def __enter__(self) -> _Recorder:
         return self
 
     def __exit__(self, *exc) -> None:
-        self.writer.close()
+        self.writer.__exit__(*exc)  # the video whole, or none when the episode was interrupted
         self.renderer.close()

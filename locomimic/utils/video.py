@@ -2,9 +2,9 @@
 ``locomimic-deploy sim2sim``): frames streamed to a file as they are rendered, never held in memory
 (3000 frames of 640 x 480, a one-minute clip, are 2.8 GB).
 
-A video is written beside its path and renamed over it when the writer closes, so it appears whole
-(a rollout stopped by Ctrl-C or an error closes it shorter, still playable) or, when encoding itself
-fails, not at all. A folder (a path without suffix) receives ``frame_00000.png, ...`` instead.
+A video is written beside its path and renamed over it when the writer closes, so it appears whole or
+not at all: a rollout stopped by Ctrl-C or an error inside the writer's ``with`` block leaves none, as
+an encoding error does. A folder (a path without suffix) receives ``frame_00000.png, ...`` instead.
 """
 
 from __future__ import annotations
@@ -97,5 +97,8 @@ class VideoWriter:
     def __enter__(self) -> VideoWriter:
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type, *exc) -> None:
+        if exc_type is None:
+            self.close()
+        else:  # interrupted or failed: no half video under its name
+            self._discard()
