@@ -1,14 +1,18 @@
-"""``locomimic-play run_dir=RUN``: roll out a trained policy (deterministic), optionally to a video."""
+"""``locomimic-play run_dir=RUN``: roll out a trained policy (deterministic), optionally to a video or live in a
+viewer (``viewer=web | native``, :mod:`locomimic.viewer`); ``task=NAME`` without a run plays zero or random
+actions."""
 
 from __future__ import annotations
 
 import sys
 
 import hydra
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from locomimic.conf import CONF_DIR
 
+DEFAULT_STEPS = 500
+"""Env steps of a rollout without a viewer when ``steps`` is not given (a viewer runs until Ctrl-C)."""
 PLAY_SUFFIX = "-Play"
 """A task's viewing variant (e.g. ``Tracking-Flat-G1-Play``: the reference as a ghost) is this name after it."""
 
@@ -63,6 +67,22 @@ def rollout(env, runner, steps: int, video: str | None = None) -> dict[str, floa
     return stats.pop()
 
 
+class NoPolicy:
+    """The actor of a task played without a run: ``zero`` actions, or ``random`` ones uniform in [-1, 1]."""
+
+    KINDS = ("zero", "random")
+
+    def __init__(self, env, kind: str):
+        self.kind, self.shape, self.device = kind, (env.num_envs, env.num_actions), env.device
+
+    def act(self, obs, deterministic: bool = True):
+        import torch
+
+        if self.kind == "zero":
+            return torch.zeros(self.shape, device=self.device)
+        return torch.rand(self.shape, device=self.device) * 2.0 - 1.0
+
+
 def format_play(stats: dict[str, float], max_episode_length: int) -> str:
     """The rollout's means, laid out as ``locomimic-eval``'s report."""
     count = int(stats["episode/count"])
@@ -89,17 +109,25 @@ def _main(cfg: DictConfig) -> None:
     from locomimic.utils.config import ConfigError, report_error
     from locomimic.utils.threads import set_torch_threads
     from locomimic.registry import get_task
+    from locomimic.viewer.launch import check_viewer, open_viewer
 
     try:  # every value is checked before the env is built and the rollout runs
-        run_dir = run_dir_arg(cfg)
+        no_run = OmegaConf.is_missing(cfg, "run_dir") and cfg.task is not None
+        run_dir = None if no_run else run_dir_arg(cfg)
         set_torch_threads(cfg.torch_threads)
         int_setting("seed", cfg.seed, 0)
-        int_setting("steps", cfg.steps, 1)
+        if cfg.steps is not None:
+            int_setting("steps", cfg.steps, 1)
+        if no_run and cfg.actions not in NoPolicy.KINDS:
+            raise ConfigError(f"actions={cfg.actions!r}: expected zero or random")
+        viewer = check_viewer(str(cfg.viewer), cfg.host, cfg.port)
+        if viewer != "none" and cfg.video:
+            raise ConfigError(f"video= and viewer={viewer} are exclusive: a live viewer or a video, not both")
         if cfg.video:
             from locomimic.utils.video import check_video_path
 
             check_video_path(cfg.video)  # writable: a video is never lost after the rollout
-        run_task = read_run_config(run_dir)["task"]
+        run_task = cfg.task if no_run else read_run_config(run_dir)["task"]
         task = cfg.task or viewing_task(run_task)
         # motion commands start where asked, over the run's own mode (e.g. SAC's uniform sampling)
         over = eval_env_overrides(get_task(task).env_cfg(), pushes=True, sampling=cfg.sampling)
@@ -110,24 +138,38 @@ def _main(cfg: DictConfig) -> None:
             from locomimic.utils.gl import gl_backend
 
             gl_probe = ThreadPoolExecutor(max_workers=1).submit(gl_backend)
-        env, runner, resolved = runners.load_run(
-            run_dir, device=cfg.device, num_envs=cfg.num_envs, checkpoint=cfg.checkpoint, task=task,
-            env_overrides=over, plan=cfg.plan,
-        )
+        if no_run:
+            env = runners.build_env(task, cfg.device, {**over, "num_envs": cfg.num_envs}, cfg.seed)
+            runner, resolved = NoPolicy(env, cfg.actions), {"agent_choice": f"{cfg.actions} actions (no run)"}
+        else:
+            env, runner, resolved = runners.load_run(
+                run_dir, device=cfg.device, num_envs=cfg.num_envs, checkpoint=cfg.checkpoint, task=task,
+                env_overrides=over, plan=cfg.plan,
+            )
         if gl_probe is not None:  # no working backend: said before the rollout, not after it
             try:
                 gl_probe.result()
             except RuntimeError as e:
                 raise ConfigError(f"video={cfg.video!r}: {e}") from None
+        live = open_viewer(viewer, env, cfg.host, cfg.port) if viewer != "none" else None
     except (ConfigError, KeyError) as e:
         sys.exit(report_error("locomimic-play", e))
     import torch
 
     shown = task if task == run_task else f"{task} (the run's {run_task}, viewed; task={run_task} plays it as trained)"
-    print(f"locomimic-play {shown} | {resolved['agent_choice']} | {env.num_envs} envs | {cfg.steps} steps | {env.device}",
-          flush=True)
+    steps = cfg.steps if cfg.steps is not None or live is not None else DEFAULT_STEPS
+    print(f"locomimic-play {shown} | {resolved['agent_choice']} | {env.num_envs} envs | "
+          f"{f'{steps} steps' if steps else 'until Ctrl-C'} | {env.device}", flush=True)
     torch.manual_seed(cfg.seed)
-    print(format_play(rollout(env, runner, cfg.steps, cfg.video), env.max_episode_length))
+    if live is None:
+        stats = rollout(env, runner, steps, cfg.video)
+    else:
+        from locomimic.utils.signals import interrupt_on_termination
+        from locomimic.viewer.loop import watch
+
+        interrupt_on_termination()  # SIGTERM closes the viewer as Ctrl-C does
+        stats = watch(env, lambda obs: runner.act(obs, deterministic=True), live, steps)
+    print(format_play(stats, env.max_episode_length))
 
 
 def main() -> None:

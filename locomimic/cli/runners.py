@@ -2,7 +2,8 @@
 
 :func:`build_runner` is the one place the commands make a runner (``locomimic.make_runner``, with the
 logger's environment and a config error for a misspelled ``agent.*`` key); :func:`load_run` rebuilds a
-finished run's env and runner from its ``config.yaml`` and loads a checkpoint (eval, export, play).
+finished run's env and runner from its ``config.yaml`` and loads a checkpoint (eval, export, play);
+:func:`build_env` builds a task's env without a run (play of an untrained task).
 """
 
 from __future__ import annotations
@@ -46,19 +47,14 @@ def load_run(run_dir: str | Path, device: str = "auto", num_envs: int | None = N
 
     ``plan`` (TD-MPC2 runs): False acts with the policy prior instead of MPPI; None as trained.
     """
-    from locomimic.envs import ManagerBasedRlEnv
     from locomimic.rl import latest_checkpoint
 
     run_dir = Path(run_dir)
     resolved = read_run_config(run_dir)
-    spec = get_task(task or resolved["task"])  # e.g. a play variant of the trained task
-    env_cfg = spec.env_cfg()
     over = dict(resolved.get("env_overrides", {}))
     over.update(env_overrides or {})
     if num_envs is not None:
         over["num_envs"] = num_envs
-    apply_env_overrides(env_cfg, over)
-    env_cfg.seed = int(resolved.get("seed", 0))
     device = resolve_device(device)
     if checkpoint:
         ckpt = Path(checkpoint)
@@ -77,12 +73,22 @@ def load_run(run_dir: str | Path, device: str = "auto", num_envs: int | None = N
         if not isinstance(plan, bool):
             raise ConfigError(f"plan={plan!r}: expected true, false or null")
         agent["plan"] = plan
-    env = ManagerBasedRlEnv(env_cfg, device=device)
+    env = build_env(task or resolved["task"], device, over, int(resolved.get("seed", 0)))  # task: e.g. a play variant
     # rsl-rl prints its networks while the runner is built: training shows them, eval / export / play do not
     with contextlib.redirect_stdout(io.StringIO()):
         runner = build_runner(env, resolved["agent_choice"], agent, None, device, {"backend": "none"})
     load_checkpoint_into(runner, ckpt)
     return env, runner, resolved
+
+
+def build_env(task: str, device: str, env_overrides: dict, seed: int):
+    """The registered ``task``'s env with ``env_overrides`` (``num_envs`` among them) on ``device`` (resolved)."""
+    from locomimic.envs import ManagerBasedRlEnv
+
+    env_cfg = get_task(task).env_cfg()
+    apply_env_overrides(env_cfg, env_overrides)
+    env_cfg.seed = seed
+    return ManagerBasedRlEnv(env_cfg, device=resolve_device(device))
 
 
 def load_checkpoint_into(runner, checkpoint: Path) -> None:
