@@ -52,7 +52,7 @@ class Plane:
 def geom_rgba(model: mujoco.MjModel, geom: int) -> tuple[float, float, float, float]:
     """The colour MuJoCo draws ``geom`` in: its material's when it has one, else its own."""
     mat = int(model.geom_matid[geom])
-    return tuple(float(c) for c in (model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[geom]))
+    return tuple(round(float(c), 4) for c in (model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[geom]))  # float32 noise off
 
 
 def is_visible(model: mujoco.MjModel, geom: int) -> bool:

@@ -14,7 +14,10 @@ EXTRA = 'pip install -e ".[viewer]"'
 
 
 def port_in_use(host: str, port: int) -> bool:
+    """Whether a server listens on ``host:port`` (a port that a closed server left in TIME_WAIT is free, as for
+    viser, which binds with SO_REUSEADDR)."""
     with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             probe.bind((host, port))
         except OSError:

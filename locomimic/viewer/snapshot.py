@@ -48,8 +48,9 @@ class SnapshotReader:
         """The frame of ``worlds`` (world indices) now, with the reward terms of world ``followed``."""
         env, d = self.env, self.env.sim.data
         w = torch.as_tensor(worlds, dtype=torch.long, device=env.device)
-        rows = w[:, None], self.body_ids[None, :]
-        parts = [d.xpos[rows].reshape(-1), d.xquat[rows].reshape(-1),
+        # index_select, not x[w[:, None], ids]: advanced indexing of [N, B, 4] takes milliseconds on the CPU (torch 2.13)
+        parts = [d.xpos.index_select(0, w).index_select(1, self.body_ids).reshape(-1),
+                 d.xquat.index_select(0, w).index_select(1, self.body_ids).reshape(-1),
                  env.reward_manager.step_reward[followed] / env.step_dt,
                  env.episode_length_buf[followed:followed + 1].to(torch.float32) * env.step_dt]
         if self.velocity is not None:

@@ -2,7 +2,8 @@
 
 The scene is built once from the model's visible geoms (:mod:`.geometry`): one batched viser mesh per
 ``(body, colour)``, instanced over the shown worlds, the terrain's static meshes, and a grid for each plane.
-Each frame then sends one pose per body and world, read in one device-to-host copy (:mod:`.snapshot`);
+Each frame is read in one device-to-host copy (:mod:`.snapshot`) and sent by a thread of its own, one pose per
+body and world (viser's Python cost, about 40 us a property, stays off the env's loop);
 a tracking task's play variant has the reference as a ghost entity in its scene, drawn translucent from its
 own geom colours (:data:`locomimic.utils.gl.GHOST_RGBA`).
 
@@ -18,6 +19,7 @@ import contextlib
 import io
 import math
 import threading
+import time
 import warnings
 
 import mujoco
@@ -84,8 +86,8 @@ class WebViewer:
 
         scene = self.server.scene
         scene.set_up_direction("+z")
-        scene.add_light_hemisphere("/light/sky", sky_color=(230, 238, 255), ground_color=(90, 90, 100), intensity=1.2)
-        scene.add_light_directional("/light/sun", wxyz=(0.88, 0.28, -0.36, 0.12), intensity=1.5)
+        scene.add_light_hemisphere("/light/sky", sky_color=(230, 238, 255), ground_color=(90, 90, 100), intensity=0.6)
+        scene.add_light_directional("/light/sun", wxyz=(0.88, 0.28, -0.36, 0.12), intensity=1.0)
         for k, plane in enumerate(planes):
             width, height = (2 * s if s > 0 else 200.0 for s in plane.half_size)
             scene.add_grid(f"/static/plane{k}", width=width, height=height, position=plane.pos, cell_size=0.5,
@@ -139,9 +141,16 @@ class WebViewer:
         self._handles: list = []
         self._arrows = None
         self._target = np.zeros(3)  # the followed root, where the cameras look
-        self._frames = 0
+        self.frames_sent = 0
+        self.send_seconds = 0.0
+        """Frames sent to viser and the time the sender spent on them (docs/viewer.md's measurement)."""
         self._last_time = 0.0
         self._closed = False
+        self._pending: tuple | None = None  # the newest frame not yet sent
+        self._sending = False
+        self._mailbox = threading.Condition()
+        self._sender = threading.Thread(target=self._send_frames, name="viewer-sender", daemon=True)
+        self._sender.start()
 
     # ------------------------------------------------------------------ controls
     def _toggle_pause(self) -> None:
@@ -184,16 +193,40 @@ class WebViewer:
         return grid * float(self.spacing.value)
 
     def show(self, sim_time: float) -> None:
+        """Read the shown worlds (the frame's one device-to-host copy) and hand them to the sender thread; a frame
+        the sender has not taken yet is replaced (the browser gets the newest, the env never waits on viser)."""
         worlds = self.shown_worlds()
         frame = self.reader.read(worlds, worlds[0])
-        offsets = self.offsets(len(worlds))
+        with self._mailbox:
+            self._pending = (sim_time, worlds, frame)
+            self._mailbox.notify()
+
+    def flush(self) -> None:
+        """Wait until the sender has sent the last frame handed to it."""
+        with self._mailbox:
+            self._mailbox.wait_for(lambda: self._pending is None and not self._sending or self._closed)
+
+    def _send_frames(self) -> None:
+        while True:
+            with self._mailbox:
+                self._sending = False
+                self._mailbox.notify_all()
+                self._mailbox.wait_for(lambda: self._pending is not None or self._closed)
+                if self._closed:
+                    return
+                (sim_time, worlds, frame), self._pending, self._sending = self._pending, None, True
+            start = time.perf_counter()
+            self._send(sim_time, worlds, frame)
+            self.send_seconds += time.perf_counter() - start
+
+    def _send(self, sim_time: float, worlds: list[int], frame: Frame) -> None:
         self._last_time = sim_time
         with self._lock, self.server.atomic():
-            self._pose(frame, offsets)
+            self._pose(frame, self.offsets(len(worlds)))
             self._point_cameras(frame.body_pos[0, self._column[self.root_body]])
             self._show_time()
-            self._record(sim_time, frame)
-        self._frames += 1
+            self._record(sim_time, worlds[0], frame)
+        self.frames_sent += 1
 
     def _pose(self, frame: Frame, offsets: np.ndarray) -> None:
         scene = self.server.scene
@@ -236,7 +269,7 @@ class WebViewer:
                     if client.camera.update_timestamp > 0:  # the browser has said where its camera is
                         client.camera.position = client.camera.position + delta  # look_at moves with it
         self._target = np.array(target, dtype=np.float64)
-        if self._frames % PLOT_EVERY == 0:
+        if self.frames_sent % PLOT_EVERY == 0:
             self.server.initial_camera.position = self._target + np.asarray(CAMERA_OFFSET)
             self.server.initial_camera.look_at = self._target
 
@@ -244,18 +277,18 @@ class WebViewer:
         state = "paused" if self.controls.paused else f"{self.controls.speed:g}x"
         self.sim_time.content = f"sim time {self._last_time:.2f} s ({state})"
 
-    def _record(self, sim_time: float, frame: Frame) -> None:
+    def _record(self, sim_time: float, world: int, frame: Frame) -> None:
         self._plot_x.append(sim_time)
         self._plot_terms.append(frame.reward_terms)
         self._plot_episode.append(frame.episode_time)
         del self._plot_x[:-self._history], self._plot_terms[:-self._history], self._plot_episode[:-self._history]
-        if self._frames % PLOT_EVERY:
+        if self.frames_sent % PLOT_EVERY:
             return
         x = np.asarray(self._plot_x)
         terms = np.stack(self._plot_terms, axis=1)  # [T, frames]
         self.reward_plot.data = (x, *terms)
         self.length_plot.data = (x, np.asarray(self._plot_episode))
-        self.episode.content = (f"world {self.shown_worlds()[0]}: {frame.episode_time:.2f} s into its episode, "
+        self.episode.content = (f"world {world}: {frame.episode_time:.2f} s into its episode, "
                                 f"reward {float(frame.reward_terms.sum()) * self.env.step_dt:+.4f} this step")
 
     # ------------------------------------------------------------------ lifetime
@@ -264,6 +297,9 @@ class WebViewer:
 
     def close(self) -> None:
         if not self._closed:
-            self._closed = True
+            with self._mailbox:
+                self._closed = True
+                self._mailbox.notify_all()
+            self._sender.join()
             with contextlib.redirect_stdout(io.StringIO()):  # viser's "server stopped"
                 self.server.stop()
