@@ -259,16 +259,20 @@ class WebViewer:
                 self._arrows.points = points
 
     def _point_cameras(self, target: np.ndarray) -> None:
-        """Move every camera with the followed root (their orbit around it is the user's); a new browser and
+        """Aim every camera at the followed root, keeping its orbit around it (the user's); a new browser and
         Reset View start beside it."""
-        if self.camera_follows.value:
-            delta = target - self._target
+        moved = not np.allclose(target, self._target, atol=1e-4)
+        self._target = np.array(target, dtype=np.float64)
+        if self.camera_follows.value and moved:
             with warnings.catch_warnings():  # a browser that just closed: its camera no longer matters
                 warnings.simplefilter("ignore")
                 for client in self.server.get_clients().values():
-                    if client.camera.update_timestamp > 0:  # the browser has said where its camera is
-                        client.camera.position = client.camera.position + delta  # look_at moves with it
-        self._target = np.array(target, dtype=np.float64)
+                    camera = client.camera
+                    if camera.update_timestamp == 0:  # the browser has not said where its camera is yet
+                        continue
+                    orbit = camera.position - camera.look_at
+                    camera.position = self._target + orbit  # moves look_at along ...
+                    camera.look_at = self._target  # ... which then points at the robot exactly
         if self.frames_sent % PLOT_EVERY == 0:
             self.server.initial_camera.position = self._target + np.asarray(CAMERA_OFFSET)
             self.server.initial_camera.look_at = self._target
