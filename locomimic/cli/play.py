@@ -120,7 +120,7 @@ def _main(cfg: DictConfig) -> None:
             int_setting("steps", cfg.steps, 1)
         if no_run and cfg.actions not in NoPolicy.KINDS:
             raise ConfigError(f"actions={cfg.actions!r}: expected zero or random")
-        viewer = check_viewer(str(cfg.viewer), cfg.host, cfg.port)
+        viewer = check_viewer("none" if cfg.viewer is None else str(cfg.viewer), cfg.host, cfg.port)
         if viewer != "none" and cfg.video:
             raise ConfigError(f"video= and viewer={viewer} are exclusive: a live viewer or a video, not both")
         if cfg.video:
