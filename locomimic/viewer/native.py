@@ -39,7 +39,7 @@ class NativeViewer:
 
         self.env, self.world = env, world
         self.controls = PlayControls()
-        self.model = render_model(env.scene.spec, 640, 480)
+        self.model = render_model(env.scene.spec)
         self.data = mujoco.MjData(self.model)
         self.handle = mujoco.viewer.launch_passive(self.model, self.data, key_callback=self._key)
         robot = next(iter(env.scene.entities.values()))
