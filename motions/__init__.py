@@ -9,10 +9,9 @@ from __future__ import annotations
 from locomimic.utils.lazy import lazy_attributes
 
 _HOMES = {
-    "angular_velocity": "convert",
     "clip_from_qpos": "convert",
     "convert_csv": "convert",
-    "finite_difference": "convert",
+    "qvel_from_qpos": "convert",
     "resample": "convert",
     "DEFAULT_URL": "fetch",
     "MotionFetchError": "fetch",
@@ -25,6 +24,8 @@ _HOMES = {
     "load_csv": "formats",
     "load_npz": "formats",
     "save_npz": "formats",
+    "ClipSpec": "dataset",
+    "resolve_clips": "dataset",
     "MotionLibrary": "library",
     "MotionState": "library",
 }

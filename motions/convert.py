@@ -1,8 +1,13 @@
 """Turn root + joint trajectories into a :class:`MotionClip`: resampling, forward kinematics, velocities.
 
-Velocities are finite differences of the kinematic trajectory (central inside, one-sided at the two
-ends), in the world frame: linear from body positions, angular from the rotation vector of
-``q[t+1] * q[t-1]^-1``, joints from joint angles.
+Velocities come from the model's kinematics, as the simulator computes them for the same state: the
+generalized velocity ``qvel`` of every frame is the mean of the backward and forward differences of
+``qpos`` (``mj_differentiatePos``: joints and root position by difference, the root's orientation by
+the rotation between quaternions, one-sided at the two ends), and each body's world-frame linear
+velocity (of its frame origin) and angular velocity follow from ``qpos`` / ``qvel`` through the
+kinematic chain (``mj_kinematics``, ``mj_comPos``, ``mj_comVel``), read as
+:class:`locomimic.scene.EntityData` reads the simulator's. A robot set to a frame's ``qpos`` / ``qvel``
+therefore moves its bodies exactly at the clip's velocities.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ import torch
 
 from locomimic.motions.formats import MotionClip, MotionFormatError, load_csv, save_npz
 from locomimic.robots.unitree_g1 import JOINT_NAMES, g1_model
-from locomimic.utils.math import quat_box_minus, slerp
+from locomimic.utils.math import slerp
 from locomimic.utils.progress import track
 
 
@@ -52,7 +57,7 @@ def resample(root_pos: np.ndarray, root_quat: np.ndarray, joint_pos: np.ndarray,
 def clip_from_qpos(model: mujoco.MjModel, root_pos: np.ndarray, root_quat_wxyz: np.ndarray, joint_pos: np.ndarray,
                    fps: float, joint_names: Sequence[str] | None = None, body_names: Sequence[str] | None = None,
                    progress: bool = False) -> MotionClip:
-    """Forward kinematics of every frame, plus finite-difference velocities.
+    """Forward kinematics of every frame, and the velocities of the model's kinematics (module docstring).
 
     ``root_pos [T, 3]`` and ``root_quat_wxyz [T, 4]`` set the model's free joint; ``joint_pos [T, J]``
     holds the angles of ``joint_names`` (default: every hinge/slide joint in model order), placed
@@ -80,63 +85,76 @@ def clip_from_qpos(model: mujoco.MjModel, root_pos: np.ndarray, root_quat_wxyz: 
             f"clip_from_qpos: joint_pos has {joint_pos.shape[1]} columns, "
             f"expected {len(joint_names)} (one per joint name)"
         )
-    joint_adr = np.asarray([model.jnt_qposadr[_id(model, mujoco.mjtObj.mjOBJ_JOINT, n, "joint")] for n in joint_names],
-                           dtype=np.int64)
+    joint_ids = np.asarray([_id(model, mujoco.mjtObj.mjOBJ_JOINT, n, "joint") for n in joint_names], dtype=np.int64)
+    joint_adr, joint_dofs = model.jnt_qposadr[joint_ids], model.jnt_dofadr[joint_ids]
 
     if body_names is None:
         body_names = [model.body(b).name for b in range(1, model.nbody)]
     body_names = list(body_names)
     body_ids = np.asarray([_id(model, mujoco.mjtObj.mjOBJ_BODY, n, "body") for n in body_names], dtype=np.int64)
 
-    data = mujoco.MjData(model)
     qpos = np.tile(model.qpos0, (num_frames, 1))
     qpos[:, root_adr:root_adr + 3] = root_pos
     qpos[:, root_adr + 3:root_adr + 7] = root_quat_wxyz
     qpos[:, joint_adr] = joint_pos
-    body_pos_w = np.empty((num_frames, len(body_ids), 3))
-    body_quat_w = np.empty((num_frames, len(body_ids), 4))
-    frames = track(range(num_frames), "forward kinematics", unit="frame") if progress else range(num_frames)
-    for t in frames:
-        data.qpos[:] = qpos[t]
-        mujoco.mj_kinematics(model, data)
-        body_pos_w[t] = data.xpos[body_ids]
-        body_quat_w[t] = data.xquat[body_ids]
-
-    dt = 1.0 / fps
+    qvel = qvel_from_qpos(model, qpos, 1.0 / fps)
+    body_pos_w, body_quat_w, body_lin_vel_w, body_ang_vel_w = body_states(model, qpos, qvel, body_ids, progress)
     f32 = lambda x: np.ascontiguousarray(x, dtype=np.float32)  # noqa: E731
     return MotionClip(
         fps=float(fps),
         joint_names=joint_names,
         body_names=body_names,
         joint_pos=f32(joint_pos),
-        joint_vel=f32(finite_difference(joint_pos, dt)),
+        joint_vel=f32(qvel[:, joint_dofs]),
         body_pos_w=f32(body_pos_w),
         body_quat_w=f32(body_quat_w),
-        body_lin_vel_w=f32(finite_difference(body_pos_w, dt)),
-        body_ang_vel_w=f32(angular_velocity(body_quat_w, dt)),
+        body_lin_vel_w=f32(body_lin_vel_w),
+        body_ang_vel_w=f32(body_ang_vel_w),
     )
 
 
-def finite_difference(x: np.ndarray, dt: float) -> np.ndarray:
-    """Time derivative along axis 0: central differences inside, one-sided at the ends; zero for 1 frame."""
-    if x.shape[0] < 2:
-        return np.zeros_like(x)
-    return np.gradient(x, dt, axis=0)
+def qvel_from_qpos(model: mujoco.MjModel, qpos: np.ndarray, dt: float) -> np.ndarray:
+    """Generalized velocities ``[T, nv]`` of the trajectory ``qpos [T, nq]`` sampled every ``dt`` seconds.
 
-
-def angular_velocity(quat_w: np.ndarray, dt: float) -> np.ndarray:
-    """World-frame angular velocity ``[T, ..., 3]`` of orientations ``quat_w [T, ..., 4]`` (wxyz).
-
-    Central: ``log(q[t+1] q[t-1]^-1) / (2 dt)``; one-sided at the ends. Sign flips of ``q`` are harmless.
+    Frame ``t`` gets the mean of the differences to ``t - 1`` and to ``t + 1`` (one of them at the ends;
+    zero for one frame), each by ``mj_differentiatePos``: hinge and slide joints and the free joint's
+    position by difference (world frame), quaternions (free and ball joints) by the rotation from one
+    frame to the next, in the body frame as MuJoCo's ``qvel`` holds it. Exact for a constant-rate turn
+    about a fixed axis, in the world or the body frame.
     """
-    if quat_w.shape[0] < 2:
-        return np.zeros(quat_w.shape[:-1] + (3,), dtype=quat_w.dtype)
-    q = torch.from_numpy(np.ascontiguousarray(quat_w, dtype=np.float64))
-    omega = torch.empty(q.shape[:-1] + (3,), dtype=torch.float64)
-    omega[1:-1] = quat_box_minus(q[2:], q[:-2]) / (2 * dt)
-    omega[0] = quat_box_minus(q[1], q[0]) / dt
-    omega[-1] = quat_box_minus(q[-1], q[-2]) / dt
-    return omega.numpy()
+    num_frames = qpos.shape[0]
+    qvel = np.zeros((num_frames, model.nv))
+    if num_frames < 2:
+        return qvel
+    step = np.empty((num_frames - 1, model.nv))  # step[t]: from frame t to t + 1
+    for t in range(num_frames - 1):
+        mujoco.mj_differentiatePos(model, step[t], dt, qpos[t], qpos[t + 1])
+    qvel[0], qvel[-1] = step[0], step[-1]
+    qvel[1:-1] = 0.5 * (step[:-1] + step[1:])
+    return qvel
+
+
+def body_states(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, body_ids: np.ndarray,
+                progress: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """World-frame ``(pos [T, B, 3], quat [T, B, 4] wxyz, lin_vel [T, B, 3], ang_vel [T, B, 3])`` of
+    ``body_ids`` at each frame's ``qpos [T, nq]`` / ``qvel [T, nv]``: the linear velocity of each body's
+    frame origin and its angular velocity, from MuJoCo's ``cvel`` as the simulator's views read it."""
+    num_frames, num_bodies = qpos.shape[0], len(body_ids)
+    data = mujoco.MjData(model)
+    pos, quat = np.empty((num_frames, num_bodies, 3)), np.empty((num_frames, num_bodies, 4))
+    lin_vel, ang_vel = np.empty((num_frames, num_bodies, 3)), np.empty((num_frames, num_bodies, 3))
+    roots = model.body_rootid[body_ids]
+    frames = track(range(num_frames), "forward kinematics", unit="frame") if progress else range(num_frames)
+    for t in frames:
+        data.qpos[:], data.qvel[:] = qpos[t], qvel[t]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_comVel(model, data)
+        pos[t], quat[t] = data.xpos[body_ids], data.xquat[body_ids]
+        cvel = data.cvel[body_ids]  # [B, 6]: angular, then linear at the subtree com of the body's root
+        ang_vel[t] = cvel[:, :3]
+        lin_vel[t] = cvel[:, 3:] + np.cross(cvel[:, :3], pos[t] - data.subtree_com[roots])
+    return pos, quat, lin_vel, ang_vel
 
 
 def convert_csv(in_path: str | Path, out_path: str | Path, input_fps: float = 30.0, output_fps: float = 50.0,

@@ -71,6 +71,14 @@ class MotionClip:
         """Seconds from the first to the last frame."""
         return (self.num_frames - 1) / self.fps
 
+    def frame_range(self, start: int, end: int) -> MotionClip:
+        """Frames ``start .. end - 1`` of this clip (``0 <= start < end <= num_frames``), as a clip of its own."""
+        if not 0 <= start < end <= self.num_frames:
+            raise ValueError(f"frame_range: expected 0 <= start < end <= {self.num_frames}, found [{start}, {end}]")
+        frames = {f: getattr(self, f)[start:end] for f in ARRAY_FIELDS}
+        return MotionClip(fps=self.fps, joint_names=self.joint_names, body_names=self.body_names, layout=self.layout,
+                          **frames)
+
     def select(self, joint_names: Sequence[str] | None = None, body_names: Sequence[str] | None = None,
                source: str = "<clip>") -> MotionClip:
         """This clip restricted to and reordered as the requested names (see :func:`load_npz`)."""

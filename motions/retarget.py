@@ -36,7 +36,6 @@ through six vertebrae; the subtalar axis is oblique, so ankle roll is followed a
 from __future__ import annotations
 
 import functools
-import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -285,10 +284,10 @@ def retarget_file(in_path: str | Path, out_path: str | Path, input_fps: float = 
 
 
 def default_walk_clip_path() -> Path:
-    """``$LOCOMIMIC_CACHE/motions/walk_myofullbody.npz``: the embedded G1 walk retargeted (made when missing)."""
-    from locomimic.motions.synth import default_walk_clip_path as g1_walk
+    """``$LOCOMIMIC_CACHE/motions/walk_myofullbody_r2.npz``: the embedded G1 walk retargeted (made when missing)."""
+    from locomimic.motions.synth import cached_clip_path, default_walk_clip_path as g1_walk
 
-    path = Path(os.environ.get("LOCOMIMIC_CACHE", "~/.cache/locomimic")).expanduser() / "motions" / "walk_myofullbody.npz"
+    path = cached_clip_path("walk_myofullbody")
     if not path.exists():
         from locomimic.motions.formats import load_npz
 

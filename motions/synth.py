@@ -249,9 +249,20 @@ def synthesize_walk_clip(
     )
 
 
+CACHE_REVISION = 2
+"""Revision of the clips made on first use (in their cache file names): bumped when their contents change,
+so an older cache is not read (2: body velocities from the model's kinematics)."""
+
+
+def cached_clip_path(name: str) -> Path:
+    """``$LOCOMIMIC_CACHE/motions/<name>_r<CACHE_REVISION>.npz`` (default cache ``~/.cache/locomimic``)."""
+    root = Path(os.environ.get("LOCOMIMIC_CACHE", "~/.cache/locomimic")).expanduser()
+    return root / "motions" / f"{name}_r{CACHE_REVISION}.npz"
+
+
 def default_walk_clip_path() -> Path:
-    """``$LOCOMIMIC_CACHE/motions/walk.npz`` (default cache ``~/.cache/locomimic``), synthesized when missing."""
-    path = Path(os.environ.get("LOCOMIMIC_CACHE", "~/.cache/locomimic")).expanduser() / "motions" / "walk.npz"
+    """The embedded walk, ``$LOCOMIMIC_CACHE/motions/walk_r2.npz`` (:func:`cached_clip_path`), synthesized when missing."""
+    path = cached_clip_path("walk")
     if not path.exists():
         save_npz(synthesize_walk_clip(), path)  # atomic: parallel workers never read half a file
     return path

@@ -182,7 +182,10 @@ def test_real_clip_velocities_integrate_to_positions(dance):
     # trapezoid integration of the velocities follows the positions over the whole 131 s, no drift
     integrated = pos[0] + np.concatenate([np.zeros_like(pos[:1]), np.cumsum((vel[1:] + vel[:-1]) / 2 * dt, axis=0)])
     err = np.linalg.norm(integrated - pos, axis=-1)
-    assert err.max() < 0.025 and np.median(err) < 1e-3  # measured: 1.7 cm max (fast wrists), 0.4 mm median
+    # measured: 6.4 cm max (fast wrists), 1.4 mm median: the velocities are the kinematic chain's at each
+    # frame (the simulator's for that qpos / qvel), not chords of the positions, so they integrate to them
+    # only up to the curvature of the resampled path
+    assert err.max() < 0.08 and np.median(err) < 2e-3
     joints = clip.joint_pos.astype(np.float64)
     joint_vel = clip.joint_vel.astype(np.float64)
     steps = np.cumsum((joint_vel[1:] + joint_vel[:-1]) / 2 * dt, axis=0)
@@ -198,18 +201,14 @@ def test_real_clip_velocities_integrate_to_positions(dance):
         integrated_q.append(quat_mul(step, integrated_q[-1]))
     assert quat_error_magnitude(torch.stack(integrated_q), quat).max() < 0.03  # measured 0.017 rad, whole clip
 
-    # and exactly: each central difference spans two frames, so leapfrog from frames 0 and 1 rebuilds all
-    leap = 2 * dt * vel[1:-1]  # moves frame t-1 to frame t+1
-    rebuilt = np.empty_like(pos)
-    rebuilt[0::2] = pos[0] + np.concatenate([np.zeros_like(pos[:1]), np.cumsum(leap[0::2], axis=0)])[: len(pos[0::2])]
-    rebuilt[1::2] = pos[1] + np.concatenate([np.zeros_like(pos[:1]), np.cumsum(leap[1::2], axis=0)])[: len(pos[1::2])]
-    assert np.abs(rebuilt - pos).max() < 1e-4
-    quat_all = torch.from_numpy(clip.body_quat_w).double()
-    leap_q = quat_from_rotvec(2 * dt * torch.from_numpy(clip.body_ang_vel_w[1:-1]).double())
-    rebuilt_q = [quat_all[0], quat_all[1]]
-    for step in leap_q:
-        rebuilt_q.append(quat_mul(step, rebuilt_q[-2]))
-    assert quat_error_magnitude(torch.stack(rebuilt_q), quat_all).max() < 1e-4
+    # and exactly where the velocity is a central difference of the state: the root's position and the
+    # joints (qvel); each spans two frames, so leapfrog from frames 0 and 1 rebuilds all
+    for x, v in ((pos[:, pelvis], vel[:, pelvis]), (joints, joint_vel)):
+        leap = 2 * dt * v[1:-1]  # moves frame t-1 to frame t+1
+        rebuilt = np.empty_like(x)
+        rebuilt[0::2] = x[0] + np.concatenate([np.zeros_like(x[:1]), np.cumsum(leap[0::2], axis=0)])[: len(x[0::2])]
+        rebuilt[1::2] = x[1] + np.concatenate([np.zeros_like(x[:1]), np.cumsum(leap[1::2], axis=0)])[: len(x[1::2])]
+        assert np.abs(rebuilt - x).max() < 2e-4
 
 
 def test_real_clip_resampling_and_round_trip(dance):

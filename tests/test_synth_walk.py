@@ -101,7 +101,7 @@ def test_clip_and_cached_file(tmp_path, monkeypatch, walk):
 
     monkeypatch.setenv("LOCOMIMIC_CACHE", str(tmp_path))
     path = default_walk_clip_path()
-    assert path == tmp_path / "motions" / "walk.npz" and path.is_file()
+    assert path == tmp_path / "motions" / "walk_r2.npz" and path.is_file()
     stamp = path.stat().st_mtime_ns
     assert default_walk_clip_path() == path and path.stat().st_mtime_ns == stamp  # reused, not rebuilt
     np.testing.assert_allclose(load_npz(path).joint_pos, clip.joint_pos, atol=1e-6)

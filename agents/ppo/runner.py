@@ -17,6 +17,7 @@ from locomimic.envs import ManagerBasedRlEnv, RslRlVecEnv
 from locomimic.export import export_policy
 from locomimic.rl import EpisodeStats, Iteration, MetricLogger, distributed, load_checkpoint, save_checkpoint
 from locomimic.rl import training_iterations
+from locomimic.rl.logger import clip_progress
 from locomimic.rl.checkpoint import signature
 
 
@@ -68,7 +69,7 @@ class PpoRunner(OnPolicyRunner):
             self.add_git_repo_to_log(locomimic.__file__)
         else:  # rsl-rl (5.5) writes git/ and prints "Storing git diff ..." in this hook of init_logging_writer
             self.logger._store_code_state = lambda: []
-        self.stats = EpisodeStats(env.num_envs, env.device, env.nan_resets)
+        self.stats = EpisodeStats(env.num_envs, env.device, env.nan_resets, summary=env.log_summary)
         self.log_dir = Path(log_dir) if log_dir else None
         # metrics.jsonl as every locomimic runner writes it (rsl-rl's TensorBoard means run over 100 episodes)
         self.metrics = MetricLogger(self.log_dir, backend="none")
@@ -172,6 +173,9 @@ class PpoRunner(OnPolicyRunner):
             parts += [f"return {metrics['episode/return']:8.3f}", f"ep len {metrics['episode/length']:6.1f}"]
         if metrics.get("sim/nan_resets"):
             parts.append(f"nan resets {metrics['sim/nan_resets']:.0f}")
+        clips = clip_progress(metrics)
+        if clips:
+            parts.append(clips)
         parts.append(f"collect {collect:.2f}s learn {learn:.2f}s")
         parts.append(f"{self.metrics.elapsed_s:7.0f}s")
         print(" | ".join(parts), flush=True)

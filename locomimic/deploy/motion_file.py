@@ -11,6 +11,7 @@ file is a :class:`MotionFormatError` naming the file, the field and what was exp
 from __future__ import annotations
 
 import math
+import re
 import warnings
 import zipfile
 import zlib
@@ -32,6 +33,20 @@ QUAT_NORM_TOL = 1e-3
 
 class MotionFormatError(ConfigError):
     """A motion file (or clip) that cannot be used; the message names the file, field and problem."""
+
+
+_FRAME_RANGE = re.compile(r"^(.*)\[(\d+):(\d+)\]$")
+
+
+def clip_name(file: str, frames: tuple[int, int] | None = None) -> str:
+    """A dataset clip's name: its file, and ``[start:end]`` for frames ``start .. end - 1`` of it."""
+    return file if frames is None else f"{file}[{frames[0]}:{frames[1]}]"
+
+
+def split_clip_name(text: str) -> tuple[str, tuple[int, int] | None]:
+    """``walk.npz[100:400]`` -> ``("walk.npz", (100, 400))``; a name without a range -> ``(text, None)``."""
+    m = _FRAME_RANGE.match(text)
+    return (text, None) if m is None else (m.group(1), (int(m.group(2)), int(m.group(3))))
 
 
 def read_arrays(path: str | Path) -> dict[str, np.ndarray]:

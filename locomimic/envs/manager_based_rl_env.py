@@ -125,6 +125,11 @@ class ManagerBasedRlEnv:
     def observation_dims(self) -> dict[str, int]:
         return dict(self.observation_manager.group_dims)
 
+    def log_summary(self) -> dict[str, float]:
+        """The managers' statistics since the last call that per-episode means cannot give (the motion
+        command's per-clip figures, ``clips/*``), as host floats: what a runner adds to its logged row."""
+        return self.command_manager.log_summary()
+
     def eval_mode(self, enabled: bool = True) -> ManagerBasedRlEnv:
         """Deterministic evaluation: observation noise off."""
         self.noise_enabled = not enabled

@@ -37,6 +37,11 @@ class CommandTerm:
         before the resets); the worlds where ``ending`` ``[num_envs]`` is set, whose episodes end in
         this step, keep their values."""
 
+    def log_summary(self) -> dict[str, float]:
+        """Statistics since the last call that a per-episode mean cannot give (e.g. the motion command's
+        per-clip figures), as host floats: read once per logged iteration, never in a step."""
+        return {}
+
     def reset(self, env_mask: torch.Tensor, terminated: torch.Tensor) -> dict[str, torch.Tensor]:
         """New commands for the worlds of ``env_mask``, whose episodes end; ``terminated`` ``[num_envs]``
         bool marks the worlds that ended in a terminal state (a failure, not a time limit)."""
@@ -79,6 +84,13 @@ class CommandManager:
         """The terms' metrics of this step's state; the worlds of ``ending`` (done) keep theirs."""
         for term in self._terms.values():
             term.update_metrics(ending)
+
+    def log_summary(self) -> dict[str, float]:
+        """Every term's :meth:`CommandTerm.log_summary`, merged (host floats; once per logged iteration)."""
+        out: dict[str, float] = {}
+        for term in self._terms.values():
+            out.update(term.log_summary())
+        return out
 
     def compute(self, dt: float) -> None:
         """Advance every command one env step (after the resets; the env recomputes kinematics next)."""

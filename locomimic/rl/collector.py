@@ -31,6 +31,7 @@ class EpisodeStats:
 
     ``nan_resets`` is the env's counter of worlds reset for a non-finite state
     (:attr:`ManagerBasedRlEnv.nan_resets`); :meth:`pop` then reports how many since its last call.
+    ``summary`` (the env's :meth:`~ManagerBasedRlEnv.log_summary`) adds its figures to :meth:`pop`'s.
 
     With ``record_first``, it also keeps, per world, the first episode finished since :meth:`start`
     (an evaluation's bookkeeping): :attr:`first_return`, :attr:`first_length`, :attr:`first_terminated`
@@ -39,7 +40,7 @@ class EpisodeStats:
     """
 
     def __init__(self, num_envs: int, device: torch.device | str, nan_resets: torch.Tensor | None = None,
-                 record_first: bool = False):
+                 record_first: bool = False, summary: Callable[[], dict[str, float]] | None = None):
         self.ret = torch.zeros(num_envs, device=device)
         self.length = torch.zeros(num_envs, device=device)
         self._sum_ret = torch.zeros((), device=device)
@@ -47,6 +48,7 @@ class EpisodeStats:
         self._count = torch.zeros((), device=device)
         self._nan_resets = nan_resets
         self._nan_seen = 0.0 if nan_resets is None else float(nan_resets)
+        self._summary = summary
         self.record_first = record_first
         if record_first:
             self.recording = torch.zeros(num_envs, dtype=torch.bool, device=device)  # [N]
@@ -94,6 +96,8 @@ class EpisodeStats:
             total = float(self._nan_resets)
             out["sim/nan_resets"] = total - self._nan_seen
             self._nan_seen = total
+        if self._summary is not None:
+            out.update(self._summary())
         self._sum_ret.zero_(), self._sum_len.zero_(), self._count.zero_()
         return out
 
@@ -110,7 +114,8 @@ class Collector:
         self.actor = actor
         env.record_final_obs = True
         self.obs, _ = env.reset()
-        self.stats = EpisodeStats(env.num_envs, env.device, getattr(env, "nan_resets", None))
+        self.stats = EpisodeStats(env.num_envs, env.device, getattr(env, "nan_resets", None),
+                                  summary=getattr(env, "log_summary", None))
         self.extras: dict = {}
 
     def step(self, action: torch.Tensor | None = None) -> Transition:

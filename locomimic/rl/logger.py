@@ -113,6 +113,9 @@ class MetricLogger:
                 parts.append(fmt.format(metrics[key]))
         if metrics.get("sim/nan_resets"):  # worlds reset for a NaN state since the last line
             parts.append(f"nan resets {metrics['sim/nan_resets']:.0f}")
+        clips = clip_progress(metrics)
+        if clips:
+            parts.append(clips)
         if note:
             parts.append(note)
         parts.append(f"{self.elapsed_s:6.0f}s")
@@ -128,6 +131,17 @@ class MetricLogger:
             self._tb.close()
         if self._wandb is not None:
             self._wandb.finish()
+
+
+def clip_progress(metrics: dict[str, float]) -> str | None:
+    """The progress line's part for a motion dataset's ``clips/*`` figures (None without them):
+    ``clips 98 | len min 1.2 mean 8.4 s | fail mean 0.05 max 0.40 (#17)``."""
+    if "clips/length_min_s" not in metrics:
+        return None
+    worst = f" (#{metrics['clips/worst1_id']:.0f})" if "clips/worst1_id" in metrics else ""
+    return (f"clips {metrics['clips/seen']:.0f} | len min {metrics['clips/length_min_s']:.2f} mean "
+            f"{metrics['clips/length_mean_s']:.2f} s | fail mean {metrics['clips/failure_rate_mean']:.2f} max "
+            f"{metrics['clips/failure_rate_max']:.2f}{worst}")
 
 
 def drop_rows_after(path: Path, iteration: int) -> int:

@@ -1,6 +1,8 @@
 """The motion command: the reference the robot tracks, read from a motion clip at each world's clock.
 
-Every world has its own clip and clock. The clock is exact: a start frame of the clip plus a count
+Every world has its own clip and clock. The clips are a dataset (``motion_file``: a file, folder, glob
+or manifest, :mod:`locomimic.motions.dataset`) held in one flat frame buffer with per-clip offsets
+(:class:`~locomimic.motions.MotionLibrary`), so a step costs the same for one clip or a thousand. The clock is exact: a start frame of the clip plus a count
 of env steps, one step being ``step_dt x fps`` frames held as a fraction, so the reference lands on
 its stored frames without float drift however long the episode. :meth:`MotionCommand._update`
 advances the clock by one step and refreshes the reference; a world whose clip has run out restarts
@@ -27,9 +29,11 @@ from typing import Literal
 import mujoco
 import torch
 
+from locomimic.deploy.motion_file import split_clip_name
 from locomimic.managers.command_manager import CommandTerm
 from locomimic.managers.manager_term_config import CommandTermCfg
-from locomimic.motions import MotionFormatError, MotionLibrary, MotionState
+from locomimic.motions import MotionLibrary, MotionState, load_npz
+from locomimic.motions.dataset import ClipSpec, load_clips, resolve_clips, select_clips
 from locomimic.tasks.tracking.mdp.sampling import MotionSampler
 from locomimic.utils import math as lm
 
@@ -54,8 +58,14 @@ class MotionCommand(CommandTerm):
         return {
             "anchor_body_name": self.anchor_body_name,
             "body_names": list(self.body_names),
-            "motion_files": [p.name for p in self.motion_files],
+            "motion_files": list(dict.fromkeys(split_clip_name(n)[0] for n in self.clip_names)),
+            "motion_clips": list(self.clip_names),
         }
+
+    @property
+    def motion_files(self) -> list[Path]:
+        """The clips' files, each once, in clip order."""
+        return list(dict.fromkeys(c.path for c in self.clips))
     error_units = {
         "error_anchor_pos": "m", "error_anchor_rot": "rad", "error_body_pos": "m", "error_body_rot": "rad",
         "error_body_lin_vel": "m/s", "error_body_ang_vel": "rad/s",
@@ -75,11 +85,14 @@ class MotionCommand(CommandTerm):
         self.anchor_body_name = cfg.anchor_body_name
         root = names[0]
         motion_bodies = list(dict.fromkeys((root, cfg.anchor_body_name, *cfg.body_names)))
-        self.motion_files = _motion_files(cfg, env)
-        self.motion = MotionLibrary(
-            self.motion_files, self.device, joint_names=self.robot.joint_names, body_names=motion_bodies,
-            quat_order=cfg.quat_order, check_kinematics=cfg.check_kinematics, robot=functools.cache(self._robot_model),
-        )
+        self.clips: list[ClipSpec] = _dataset(cfg, env)
+        self.clip_names = [c.name for c in self.clips]
+        """The clips' names, in clip id order (:attr:`clip_ids` index them)."""
+        robot = functools.cache(self._robot_model)
+        clips = load_clips(self.clips, lambda path: load_npz(path, self.robot.joint_names, motion_bodies,
+                                                             cfg.quat_order, cfg.check_kinematics, robot))
+        self.motion = MotionLibrary(clips, self.device, joint_names=self.robot.joint_names, body_names=motion_bodies,
+                                    weights=[c.weight for c in self.clips])
         dev = self.device
         idx = lambda xs: torch.tensor(xs, dtype=torch.long, device=dev)  # noqa: E731
         self._robot_body_ids = idx([names.index(n) for n in cfg.body_names])  # into the robot's bodies
@@ -105,6 +118,18 @@ class MotionCommand(CommandTerm):
         """The reference at the clock, every motion body (see :attr:`body_pos_w` for the tracked ones)."""
         self._pose_lo, self._pose_hi = _ranges(cfg.pose_range, dev)
         self._vel_lo, self._vel_hi = _ranges(cfg.velocity_range, dev)
+        # the clip segment each world ended in this step (a world's time on one clip, from its start point to
+        # its episode's end or the clip's): written by _update, read by locomimic-eval's per-clip table
+        self.segment_ended = torch.zeros(n, dtype=torch.bool, device=dev)  # [N]
+        self.segment_failed = torch.zeros(n, dtype=torch.bool, device=dev)  # [N] ended by a termination
+        self.segment_clip = torch.zeros(n, dtype=torch.long, device=dev)  # [N]
+        self.segment_steps = torch.zeros(n, dtype=torch.long, device=dev)  # [N] env steps on the clip
+        self._ending = torch.zeros(n, dtype=torch.bool, device=dev)  # episodes ended by reset(), until _update
+        self._ending_failed = torch.zeros_like(self._ending)
+        self._ending_clip = torch.zeros_like(self.segment_clip)
+        self._ending_steps = torch.zeros_like(self.segment_steps)
+        self._clip_stats = torch.zeros(self.motion.num_clips, 3, device=dev)
+        """Per clip since the last :meth:`log_summary`: segments ended, their seconds, their failures."""
         keys = (*self.error_units, "sampling_entropy")
         self._metric_table = torch.zeros(n, len(keys), device=dev)
         self.metrics.update({key: self._metric_table[:, k] for k, key in enumerate(keys)})  # views of one table
@@ -244,20 +269,71 @@ class MotionCommand(CommandTerm):
         """One env step of every clock (``dt`` is the env's ``step_dt``, fixed at construction)."""
         self.sampler.step()
         self.steps += 1
+        # the segments that end in this step: the episodes reset() ended, and the clips that run out now
+        self.segment_ended.copy_(self._ending)
+        self.segment_failed.copy_(self._ending_failed)
+        self.segment_clip.copy_(self._ending_clip)
+        self.segment_steps.copy_(self._ending_steps)
+        self._ending.zero_()
         if self.cfg.restart_at_motion_end:
             ticks, _, end = self._ticks()
-            self._resample(ticks > end)
+            due = ticks > end
+            self.segment_ended |= due
+            torch.where(due, self.clip_ids, self.segment_clip, out=self.segment_clip)
+            torch.where(due, self.steps - 1, self.segment_steps, out=self.segment_steps)
+            self._resample(due)
         else:
             self._look_up_reference()  # held at the last frame
+        self.segment_ended &= self.segment_steps > 0  # not the empty ones of the start-up reset
+        ended = self.segment_ended
+        rows = torch.stack((ended.float(), ended * self.segment_steps * dt, (ended & self.segment_failed).float()), -1)
+        self._clip_stats.index_add_(0, self.segment_clip, rows)
 
     def reset(self, env_mask: torch.Tensor, terminated: torch.Tensor) -> dict[str, torch.Tensor]:
         """Count the failures (``terminated``) among ``env_mask`` at their motion time, then start anew."""
-        self.sampler.record_failures(self.clip_ids, self.motion_time, env_mask & terminated)
+        failed = env_mask & terminated
+        self.sampler.record_failures(self.clip_ids, self.motion_time, failed)
+        self._ending |= env_mask
+        torch.where(env_mask, failed, self._ending_failed, out=self._ending_failed)
+        torch.where(env_mask, self.clip_ids, self._ending_clip, out=self._ending_clip)
+        torch.where(env_mask, self.steps, self._ending_steps, out=self._ending_steps)
         return super().reset(env_mask, terminated)
+
+    def rewind(self) -> None:
+        """Before an evaluation's ``env.reset``: the ``sequence`` mode starts over at clip ``w`` for world
+        ``w``, and the clocks' segments in progress are dropped (the reset ends none)."""
+        self.sampler.rewind()
+        self.steps.zero_()
+        self._clip_stats.zero_()
+
+    def log_summary(self) -> dict[str, float]:
+        """Per-clip segment length [s] and failure rate since the last call, aggregated over the clips that
+        ended a segment (mean, min / max, the worst 3 by failure rate): a fixed set of keys for any number
+        of clips. Empty for a single clip (the episode statistics say it). One host read."""
+        if self.motion.num_clips == 1:
+            return {}
+        stats = self._clip_stats.cpu()
+        self._clip_stats.zero_()
+        seen = stats[:, 0] > 0
+        if not bool(seen.any()):
+            return {"clips/seen": 0.0}
+        ids = seen.nonzero().squeeze(-1)
+        count = stats[ids, 0]
+        length, failure = stats[ids, 1] / count, stats[ids, 2] / count
+        out = {
+            "clips/seen": float(len(ids)),
+            "clips/length_mean_s": float(length.mean()), "clips/length_min_s": float(length.min()),
+            "clips/failure_rate_mean": float(failure.mean()), "clips/failure_rate_max": float(failure.max()),
+        }
+        worst = torch.argsort(failure, descending=True, stable=True)[:3]
+        for k, i in enumerate(worst.tolist(), start=1):
+            out[f"clips/worst{k}_id"] = float(ids[i])
+            out[f"clips/worst{k}_failure_rate"] = float(failure[i])
+        return out
 
     def _resample(self, env_mask: torch.Tensor) -> None:
         """New start points for ``env_mask``; the robot there is set to the reference plus noise."""
-        clip_ids, times = self.sampler.sample(self.num_envs)
+        clip_ids, times = self.sampler.sample(self.num_envs, env_mask)
         self.clip_ids.copy_(torch.where(env_mask, clip_ids, self.clip_ids))
         self.set_motion_time(times, env_mask)
         self._write_robot_state(env_mask)
@@ -312,24 +388,15 @@ class MotionCommand(CommandTerm):
         self._metric_table.copy_(torch.where(ending.unsqueeze(-1), self._metric_table, values))
 
 
-def _motion_files(cfg: MotionCommandCfg, env) -> list[Path]:
-    """The command's motion files: its own, else the env config's ``motion_file``, else the embedded walk."""
+def _dataset(cfg: MotionCommandCfg, env) -> list[ClipSpec]:
+    """The command's clips: of its own ``motion_file``, else the env config's, else the embedded walk;
+    only those matching ``cfg.clips`` where it is set."""
     files = cfg.motion_file if cfg.motion_file is not None else getattr(env.cfg, "motion_file", None)
     if files is None:
         from locomimic.motions.synth import default_walk_clip_path
 
         files = default_walk_clip_path()
-    files = [files] if isinstance(files, (str, Path)) else list(files)
-    paths = [Path(f).expanduser() for f in files]
-    for p in paths:
-        if p.suffix.lower() == ".csv":
-            raise MotionFormatError(
-                f"motion_file={str(p)!r}: the tracking task reads NPZ clips; convert the CSV first "
-                f"(locomimic-motion convert, or locomimic.motions.convert_csv)"
-            )
-        if not p.is_file():
-            raise MotionFormatError(f"motion_file={str(p)!r}: no such file")
-    return paths
+    return select_clips(resolve_clips(files), cfg.clips)
 
 
 def _ranges(ranges: dict[str, tuple[float, float]], device) -> tuple[torch.Tensor, torch.Tensor]:
@@ -348,7 +415,12 @@ class MotionCommandCfg(CommandTermCfg):
     entity_name: str = "robot"
     """The scene entity that tracks the motion."""
     motion_file: str | list[str] | None = None
-    """NPZ clip(s); None: the env config's ``motion_file``, else the embedded synthesized walk."""
+    """The clips: an NPZ file, a folder, a glob, a YAML / JSON manifest (file, weight, frames per clip; see
+    :mod:`locomimic.motions.dataset`) or a list of these; None: the env config's ``motion_file``, else the
+    embedded synthesized walk."""
+    clips: list[str] | None = None
+    """Only the clips whose name matches one of these shell patterns (``walk_*``, ``dance.npz[0:500]``);
+    None: all. ``locomimic-eval clips=...`` sets it."""
     quat_order: Literal["auto", "wxyz", "xyzw"] = "auto"
     """How the files store quaternions when they do not say (``auto``: found by the kinematic check)."""
     check_kinematics: bool = True
@@ -372,9 +444,10 @@ class MotionCommandCfg(CommandTermCfg):
     """Reset noise on the joint positions [rad] (then clamped to the soft limits)."""
     restart_at_motion_end: bool = True
     """A world whose clip ends restarts at a new start point; False holds the last frame instead."""
-    sampling_mode: Literal["adaptive", "uniform", "start"] = "adaptive"
-    """Episode starts: ``adaptive`` (toward the bins where episodes fail), ``uniform`` over
-    time bins, or ``start`` (frame 0 of a clip)."""
+    sampling_mode: Literal["adaptive", "uniform", "start", "sequence"] = "adaptive"
+    """Episode starts, on a clip drawn by weight: ``adaptive`` (toward the clip's bins where episodes fail),
+    ``uniform`` over its time bins, or ``start`` (its frame 0); ``sequence``: frame 0 of every clip in turn,
+    whatever the weights (evaluation; see :class:`MotionSampler`)."""
     adaptive_bin_s: float = 1.0
     """Width of the adaptive sampling bins [s] (each clip is split evenly into about this width)."""
     adaptive_kernel_size: int = 3

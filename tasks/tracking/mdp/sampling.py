@@ -1,16 +1,22 @@
-"""Where episodes start in the motion: from the first frame, uniformly in time, or adaptively.
+"""Where episodes start in the motion: from the first frame, uniformly in time, adaptively, or in turn.
 
-Adaptive sampling (BeyondMimic's idea) splits every clip into bins of about ``bin_s`` seconds and
-counts the episodes that *failed* (ended by a termination, not a time-out) in each bin, at the
-motion time of the failure. The counts are averaged over env steps with an exponential moving
-average, smoothed so that a failure also raises the few bins *before* it (an episode that starts
-shortly before the hard part learns its lead-up), normalized, and mixed with the uniform
-distribution so that no part of the motion is ever forgotten:
+A start is a clip and a time in it. The clip is drawn by its weight (the dataset's relative frequency,
+:mod:`locomimic.motions.dataset`); the time is placed within the clip by the mode. Adaptive sampling
+(BeyondMimic's idea) splits every clip into bins of about ``bin_s`` seconds and counts the episodes
+that *failed* (ended by a termination, not a time-out) in each bin, at the motion time of the failure.
+The counts are averaged over env steps with an exponential moving average, smoothed so that a failure
+also raises the few bins *before* it (an episode that starts shortly before the hard part learns its
+lead-up), normalized within the clip, and mixed with the clip's uniform distribution so that no part
+of the motion is ever forgotten:
 
-    p = (1 - uniform_ratio) * S f / sum(S f) + uniform_ratio * p_uniform     (p_uniform when f = 0)
+    p(bin) = w_c * [(1 - uniform_ratio) * S f / sum_c(S f) + uniform_ratio / n_c]     (w_c / n_c when sum_c f = 0)
 
-with ``(S f)[i] = sum_j kernel_lambda ** j * f[i + j]`` over ``0 <= j < kernel_size`` within one clip. Everything is
-a tensor op on the device: no host sync, whatever the number of failures.
+with ``w_c`` the normalized weight of the bin's clip ``c``, ``n_c`` its number of bins, ``sum_c`` a sum
+over its bins and ``(S f)[i] = sum_j kernel_lambda ** j * f[i + j]`` over ``0 <= j < kernel_size``
+within one clip. Each clip's failures move only its own bins, and the clips keep their weights. The
+``sequence`` mode (evaluation) starts world ``w``'s ``k``-th episode at frame 0 of clip
+``(w + k N) mod C``, so ``N`` worlds play ``C`` clips in turn, each after ``ceil(C / N)`` starts.
+Everything is a tensor op on the device over worlds or bins (no loop over clips, no host sync).
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ from typing import Literal
 
 import torch
 
-SamplingMode = Literal["adaptive", "uniform", "start"]
+SamplingMode = Literal["adaptive", "uniform", "start", "sequence"]
 
 
 class MotionSampler:
@@ -40,8 +46,9 @@ class MotionSampler:
         uniform_ratio: float = 0.1,
         alpha: float = 0.001,
     ):
-        if mode not in ("adaptive", "uniform", "start"):
-            raise ValueError(f"MotionCommandCfg.sampling_mode: {mode!r}; expected 'adaptive', 'uniform' or 'start'")
+        if mode not in ("adaptive", "uniform", "start", "sequence"):
+            raise ValueError(f"MotionCommandCfg.sampling_mode: {mode!r}; expected 'adaptive', 'uniform', 'start' "
+                             f"or 'sequence'")
         if bin_s <= 0 or kernel_size < 1 or not 0.0 <= uniform_ratio <= 1.0 or not 0.0 < alpha <= 1.0:
             raise ValueError(
                 "MotionCommandCfg: expected adaptive_bin_s > 0, adaptive_kernel_size >= 1, "
@@ -68,6 +75,8 @@ class MotionSampler:
             (j, kernel_lambda**j * (self.bin_clip[: self.num_bins - j] == self.bin_clip[j:]).float())
             for j in range(min(kernel_size, self.num_bins))
         ]
+        self._bin_share = 1.0 / self.bins_per_clip[self.bin_clip].float()  # [B] a bin's share of its clip
+        self._starts = torch.zeros(0, dtype=torch.long, device=dev)  # [N] starts per world so far (sequence mode)
         self.failures = torch.zeros(self.num_bins, device=dev)
         """Moving average of failures per env step, per bin."""
         self._new_failures = torch.zeros(self.num_bins, device=dev)
@@ -101,10 +110,10 @@ class MotionSampler:
         smoothed = torch.zeros_like(self.failures)
         for j, weight in self.kernel:
             smoothed[: self.num_bins - j] += weight * self.failures[j:]
-        total = smoothed.sum()
-        adaptive = smoothed / total.clamp_min(1e-12)
-        mixed = (1.0 - self.uniform_ratio) * adaptive + self.uniform_ratio * self.uniform
-        torch.where(total > 0, mixed, self.uniform, out=self._probabilities)  # in place: read by recorded steps
+        clip_total = torch.zeros_like(self.clip_weights).index_add_(0, self.bin_clip, smoothed)[self.bin_clip]  # [B]
+        within = (1.0 - self.uniform_ratio) * smoothed / clip_total.clamp_min(1e-12) + self.uniform_ratio * self._bin_share
+        mixed = self.clip_weights[self.bin_clip] * within
+        torch.where(clip_total > 0, mixed, self.uniform, out=self._probabilities)  # in place: read by recorded steps
         self._probabilities_version = self.failures._version
         return self._probabilities
 
@@ -114,9 +123,20 @@ class MotionSampler:
         h = -(p * (p + 1e-12).log()).sum()
         return h / math.log(self.num_bins) if self.num_bins > 1 else torch.ones_like(h)
 
-    def sample(self, n: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """``n`` start points: ``clip_ids [n]`` (long) and ``times [n]`` seconds."""
+    def rewind(self) -> None:
+        """The sequence mode starts over (world ``w``'s next start is clip ``w mod C``)."""
+        self._starts.zero_()  # in place: a recorded step holds the buffer
+
+    def sample(self, n: int, env_mask: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """``n`` start points: ``clip_ids [n]`` (long) and ``times [n]`` seconds, for the worlds of
+        ``env_mask [n]`` (default all; the sequence mode counts their starts, the others ignore it)."""
         dev = self.durations.device
+        if self.mode == "sequence":
+            if self._starts.shape[0] != n:  # the first start (eager, before any recorded step)
+                self._starts = torch.zeros(n, dtype=torch.long, device=dev)
+            clip_ids = (torch.arange(n, device=dev) + self._starts * n) % len(self.durations)
+            self._starts += 1 if env_mask is None else env_mask.long()
+            return clip_ids, torch.zeros(n, device=dev)
         if self.mode == "start":
             clip_ids = torch.multinomial(self.clip_weights, n, replacement=True)
             return clip_ids, torch.zeros(n, device=dev)
