@@ -18,7 +18,7 @@ SMALL_TDMPC2 = [f"--agent-set={kv}" for kv in (
 
 @pytest.mark.parametrize(("bench", "extra", "keys"), [
     ("sim", [], {"physics_steps_per_s"}),
-    ("env", [], {"env_steps_per_s", "physics_only_env_steps_per_s", "outside_physics_share"}),
+    ("env", [], {"env_steps_per_s", "physics_only_env_steps_per_s", "outside_physics_share", "build_s"}),
     ("ppo", [], {"collect_s", "learn_s", "iteration_s"}),
     ("sac", SMALL_SAC, {"collect_env_steps_per_s", "updates_per_s", "iteration_s"}),
     ("sac", [*SMALL_SAC, "--agent", "meansac"], {"updates_per_s"}),

@@ -171,12 +171,17 @@ def test_adaptive_sampling_shifts_toward_failing_bins():
     assert float(s.entropy()) < 0.8
     _, start = s.sample(2000)
     assert float(((start >= 6) & (start < 7)).float().mean()) > 0.4
-    # the kernel stays within a clip: a failure at the start of clip 1 raises no bin of clip 0
-    two = MotionSampler(torch.tensor([3.0, 3.0]), torch.tensor([1.0, 1.0]), mode="adaptive", kernel_size=3)
+    # per clip: a failure at the start of clip 1 moves clip 1's bins only (the kernel stays within the
+    # clip), and each clip keeps its weight's share of the starts
+    two = MotionSampler(torch.tensor([3.0, 3.0]), torch.tensor([1.0, 3.0]), mode="adaptive", kernel_size=3,
+                        uniform_ratio=0.1)
     two.record_failures(torch.tensor([1]), torch.tensor([0.5]), torch.tensor([True]))
     two.step()
     q = two.probabilities()
-    assert q[3] > 0.5 and (q[:3] == q[4:].min()).all()
+    torch.testing.assert_close(q[:3], torch.full((3,), 0.25 / 3))  # clip 0 untouched: uniform over its bins
+    torch.testing.assert_close(q[3:], 0.75 * torch.tensor([0.9 + 0.1 / 3, 0.1 / 3, 0.1 / 3]))
+    clips, _ = two.sample(20000)
+    assert abs(float((clips == 1).float().mean()) - 0.75) < 0.02
     # failures fade with the moving average, but the ranking remains
     for _ in range(100):
         s.step()

@@ -88,10 +88,13 @@ def bench_sim(args) -> dict:
 
 
 def bench_env(args) -> dict:
-    """Env steps/s of a registered task with all managers and random actions; share outside physics."""
+    """Env steps/s of a registered task with all managers and random actions; share outside physics; the
+    seconds to build the env (``build_s``: the model, the managers, a motion dataset's clips loaded)."""
     import torch
 
+    start = time.perf_counter()
     env = _make_env(args.model, args.num_envs, args.device, args.overrides)
+    build_s = time.perf_counter() - start
     env.reset()
     action = torch.zeros(env.num_envs, env.num_actions, device=env.device)
 
@@ -112,6 +115,7 @@ def bench_env(args) -> dict:
         "env_steps_per_s": _summary(env_per, env.num_envs),
         "physics_only_env_steps_per_s": _summary(phys_per, env.num_envs),
         "outside_physics_share": max(0.0, 1.0 - phys_med / env_med),
+        "build_s": build_s,
     }
     return out
 
@@ -216,7 +220,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--json", type=Path, default=None, help="also write the result here")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="env config override, e.g. --set motion_file=clip.npz (repeatable)")
+                   help="env config override, e.g. --set motion_file=clip.npz, or a folder / manifest of clips "
+                        "(repeatable)")
     p.add_argument("--agent", default=None,
                    help="registered agent the ppo / sac / tdmpc2 bench times (default: the bench's name; "
                         "e.g. sac --agent meansac)")

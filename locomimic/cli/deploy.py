@@ -28,7 +28,8 @@ def main(argv: list[str] | None = None) -> int:
     sim = commands.add_parser("sim2sim", help="run the policy in plain MuJoCo from its metadata alone")
     sim.add_argument("policy", type=Path, help="the exported policy (.onnx)")
     sim.add_argument("--motion", type=Path, default=None,
-                     help="motion clip (NPZ) for a tracking policy; default: the clip baked into the file")
+                     help="motion clip (NPZ, or a dataset clip FILE[START:END] as the metadata's motion_clips names "
+                          "it) for a tracking policy; default: the clip baked into the file")
     sim.add_argument("--seconds", type=float, default=10.0, help="episode length [s] (default 10)")
     sim.add_argument("--video", type=Path, default=None, help="write an MP4 of the episode")
     sim.add_argument("--mjcf", type=Path, default=None, help="robot MJCF instead of the one in the metadata")

@@ -1,11 +1,13 @@
-"""``locomimic-eval run_dir=RUN [num_envs=64] [episodes=N] [seed=0] [noise=false] [pushes=false] [output=...]``.
+"""``locomimic-eval run_dir=RUN [num_envs=64] [episodes=N] [seed=0] [noise=false] [pushes=false] [clips=...] [output=...]``.
 
 Deterministic evaluation of a trained policy, the way the LocoMimic report's Table 1 is stated:
 mean return ± std and mean episode length ± std over finished episodes, plus, for tasks with a
-motion command, the tracking errors averaged over each episode's steps. Observation noise and
-push events are off unless asked for; motion commands start from the clip's first frame
-(``sampling=start``) or uniformly (``sampling=uniform``). Every env runs ``ceil(episodes / num_envs)``
-full episodes; the result is printed and written as JSON (default ``<run_dir>/eval.json``).
+motion command, the tracking errors averaged over each episode's steps, and on a motion dataset a
+table of every clip (:func:`evaluate`). Observation noise and push events are off unless asked for;
+motion commands play their clips in turn from their first frames (``sampling=sequence``, the
+default), start from a clip's first frame drawn by weight (``sampling=start``) or uniformly in it
+(``sampling=uniform``); ``clips='[walk_*,dance.npz]'`` evaluates only the clips matching those
+patterns. Every env runs ``ceil(episodes / num_envs)`` full episodes; the result is printed and written as JSON (default ``<run_dir>/eval.json``).
 """
 
 from __future__ import annotations
@@ -17,23 +19,30 @@ from pathlib import Path
 from typing import Any
 
 import hydra
-from omegaconf import DictConfig
+from omegaconf import DictConfig, ListConfig
 
 from locomimic.conf import CONF_DIR
 
 
-SAMPLING_CHOICES = (None, "start", "uniform", "adaptive")
+SAMPLING_CHOICES = (None, "sequence", "start", "uniform", "adaptive")
 
 
-def eval_env_overrides(env_cfg, pushes: bool, sampling: str | None) -> dict[str, Any]:
+def eval_env_overrides(env_cfg, pushes: bool, sampling: str | None, clips: list[str] | None = None) -> dict[str, Any]:
     """Overrides of a task's env config for evaluation and play: pushes off unless ``pushes``,
-    motion commands sampling their starts as ``sampling`` says (None: as the run trained)."""
+    motion commands sampling their starts as ``sampling`` says (None: as the run trained) and playing
+    only the dataset clips matching ``clips`` (shell patterns over the clip names; None: all)."""
     from locomimic import mdp
     from locomimic.utils.config import ConfigError
 
     if sampling not in SAMPLING_CHOICES:
-        raise ConfigError(f"sampling={sampling!r}: expected start, uniform, adaptive or null (the run's)")
+        raise ConfigError(f"sampling={sampling!r}: expected sequence, start, uniform, adaptive or null (the run's)")
     over: dict[str, Any] = {}
+    if clips is not None:
+        clips = [clips] if isinstance(clips, str) else [str(c) for c in clips]
+        motion = [name for name, cmd in env_cfg.commands.items() if cmd is not None and hasattr(cmd, "clips")]
+        if not motion:
+            raise ConfigError(f"clips={clips}: the task has no motion command to select clips of")
+        over.update({f"commands.{name}.clips": clips for name in motion})
     if sampling is not None:
         for name, cmd in env_cfg.commands.items():
             if cmd is not None and hasattr(cmd, "sampling_mode"):
@@ -57,11 +66,24 @@ def _tracking_terms(env) -> dict[str, Any]:
     }
 
 
+def _dataset_term(trackers: dict[str, Any]):
+    """The tracking term that plays several clips (``clip_names``, ``segment_ended`` ...), or None."""
+    for term in trackers.values():
+        if len(getattr(term, "clip_names", ())) > 1:
+            return term
+    return None
+
+
 def evaluate(env, runner, episodes: int | None = None, seed: int = 0, noise: bool = False) -> dict[str, Any]:
     """Roll out ``runner``'s deterministic policy until every env finished its share of ``episodes``.
 
     Tracking errors are the command's metrics, computed each step after the physics and before
-    the clock advances, so they compare the robot with the reference of the same instant.
+    the clock advances, so they compare the robot with the reference of the same instant. On a motion
+    dataset (several clips) every clip is also judged on its own: a *segment* is a world's time on one
+    clip, from its start to the episode's end or the clip's; ``clips`` holds each clip's mean segment
+    length, return, failure rate (segments ended by a termination) and tracking errors, ``dataset`` their
+    means over the clips. Each env runs at least ``ceil(clips / num_envs)`` episodes, so with
+    ``sampling=sequence`` every clip is played at least once.
     """
     import torch
 
@@ -69,11 +91,15 @@ def evaluate(env, runner, episodes: int | None = None, seed: int = 0, noise: boo
     episodes = n if episodes is None else int(episodes)
     if episodes < 1:
         raise ValueError(f"episodes: expected a positive number, got {episodes}")
-    per_env = math.ceil(episodes / n)
     env.eval_mode(not noise)
     torch.manual_seed(seed)
-    obs, _ = env.reset(seed=seed)
     trackers = _tracking_terms(env)
+    dataset = _dataset_term(trackers)
+    if dataset is not None:
+        dataset.rewind()  # the sequence of clips from its start: the same clips for the same seed
+        episodes = max(episodes, len(dataset.clip_names))
+    per_env = math.ceil(episodes / n)
+    obs, _ = env.reset(seed=seed)
     reward_names = env.reward_manager.term_names
     term_names = env.termination_manager.term_names
     failures = [t for t in term_names if not env.termination_manager.cfgs[t].time_out]  # they win over time-outs
@@ -85,6 +111,7 @@ def evaluate(env, runner, episodes: int | None = None, seed: int = 0, noise: boo
     err_keys = [(c, k) for c, t in trackers.items() for k in t.tracking_errors()]
     err_sums = torch.zeros(n, len(err_keys), device=dev)
     records: dict[str, list] = {"return": [], "length": [], "terms": [], "errors": [], "ended_by": []}
+    segments = _Segments(n, len(err_keys), dev) if dataset is not None else None
 
     from locomimic.utils.progress import progress
 
@@ -104,6 +131,8 @@ def evaluate(env, runner, episodes: int | None = None, seed: int = 0, noise: boo
                 keep = (~done).float().unsqueeze(-1)
                 errs = torch.stack([trackers[c].metrics[k] for c, k in err_keys], dim=-1)
                 err_sums += errs * keep
+            if segments is not None:
+                segments.step(reward, errs, done, active, dataset)
             ending = done & active
             if bool(ending.any()):
                 ids = ending.nonzero().squeeze(-1)
@@ -151,7 +180,105 @@ def evaluate(env, runner, episodes: int | None = None, seed: int = 0, noise: boo
             out["tracking"][name] = {"mean": mean, "std": std}
         units = {k: u for t in trackers.values() for k, u in getattr(t, "error_units", {}).items()}
         out["tracking_units"] = units
+    if segments is not None:
+        keys = [key for _, key in err_keys]
+        out["clips"], out["dataset"] = segments.summary(dataset, keys, env.step_dt)
     return out
+
+
+class _Segments:
+    """Per-world sums over the current clip segment (return, steps, tracking errors) and the finished
+    segments' records, for :func:`evaluate`'s per-clip table."""
+
+    def __init__(self, n: int, num_errors: int, device):
+        import torch
+
+        self.ret = torch.zeros(n, device=device)
+        self.err = torch.zeros(n, num_errors, device=device)
+        self.err_steps = torch.zeros(n, device=device)
+        self.rows: list[list[float]] = []  # clip, steps, return, failed, errors...
+
+    def step(self, reward, errs, done, active, cmd) -> None:
+        import torch
+
+        self.ret += reward
+        keep = (~done).float()  # a world that ends its episode holds its previous step's metrics
+        self.err += errs * keep.unsqueeze(-1)
+        self.err_steps += keep
+        ended = cmd.segment_ended
+        record = ended & active
+        if bool(record.any()):
+            ids = record.nonzero().squeeze(-1)
+            mean_err = self.err[ids] / self.err_steps[ids].clamp_min(1).unsqueeze(-1)
+            table = torch.cat((torch.stack((cmd.segment_clip[ids].float(), cmd.segment_steps[ids].float(),
+                                            self.ret[ids], cmd.segment_failed[ids].float()), -1), mean_err), -1)
+            self.rows += table.tolist()
+        self.ret.masked_fill_(ended, 0.0)
+        self.err.masked_fill_(ended.unsqueeze(-1), 0.0)
+        self.err_steps.masked_fill_(ended, 0.0)
+
+    def summary(self, cmd, error_keys: list[str], step_dt: float) -> tuple[dict[str, Any], dict[str, Any]]:
+        """``clips``: name -> segments, mean_length_s, clip_length_s, mean_return, failure_rate, tracking
+        means; ``dataset``: the means of those over the clips played."""
+        import torch
+
+        rows = torch.tensor(self.rows, dtype=torch.float64).reshape(-1, 4 + len(error_keys))
+        durations = cmd.motion.durations.tolist()
+        clips: dict[str, Any] = {}
+        for c, name in enumerate(cmd.clip_names):
+            mine = rows[rows[:, 0] == c]
+            if len(mine) == 0:
+                continue
+            means = mine.mean(0).tolist()
+            clips[name] = {
+                "segments": len(mine), "mean_length_s": means[1] * step_dt, "clip_length_s": durations[c],
+                "mean_return": means[2], "failure_rate": means[3],
+                "tracking": dict(zip(error_keys, means[4:])),
+            }
+        keys = ("mean_length_s", "mean_return", "failure_rate")
+        played = list(clips.values())
+        dataset = {"clips": len(played), "of": len(cmd.clip_names)}
+        dataset |= {k: sum(v[k] for v in played) / max(len(played), 1) for k in keys}
+        dataset["tracking"] = {k: sum(v["tracking"][k] for v in played) / max(len(played), 1) for k in error_keys}
+        return clips, dataset
+
+
+CLIP_TABLE_ERRORS = ("error_body_pos", "error_body_rot", "error_body_lin_vel", "error_joint_pos")
+"""The tracking errors of the console's per-clip table (eval.json has all of them)."""
+CLIP_TABLE_ROWS = 30
+"""A dataset of more clips prints only the worst of them (highest failure rate, then shortest segments)."""
+
+
+def format_clip_table(result: dict[str, Any]) -> list[str]:
+    """The per-clip table of a dataset's evaluation, then the dataset's means (empty without ``clips``)."""
+    clips = result.get("clips")
+    if not clips:
+        return []
+    names = list(clips)
+    shown = names
+    if len(names) > CLIP_TABLE_ROWS:
+        shown = sorted(names, key=lambda k: (-clips[k]["failure_rate"], clips[k]["mean_length_s"]))[:10]
+    units = result.get("tracking_units", {})
+    errors = [k for k in CLIP_TABLE_ERRORS if k in result["dataset"]["tracking"]]
+    width = max(len("dataset mean"), *(len(k) for k in shown))
+    head = f"{'clip':<{width}}  {'n':>3}  {'length s':>13}  {'return':>8}  {'fail':>5}"
+    head += "".join(f"  {k.removeprefix('error_') + ' ' + units.get(k, ''):>16}" for k in errors)
+    lines = ["", head]
+
+    def row(name: str, v: dict, n: str, length: str) -> str:
+        text = f"{name:<{width}}  {n:>3}  {length:>13}  {v['mean_return']:>8.3f}  {v['failure_rate']:>5.2f}"
+        return text + "".join(f"  {v['tracking'][k]:>16.4f}" for k in errors)
+
+    for name in shown:
+        v = clips[name]
+        lines.append(row(name, v, str(v["segments"]), f"{v['mean_length_s']:.2f} / {v['clip_length_s']:.2f}"))
+    d = result["dataset"]
+    lines.append(row("dataset mean", d, "", f"{d['mean_length_s']:.2f}"))
+    if len(shown) < len(names):
+        lines.append(f"({len(shown)} worst of {len(names)} clips shown; all of them in eval.json)")
+    if d["clips"] < d["of"]:
+        lines.append(f"({d['of'] - d['clips']} clips not played: raise episodes)")
+    return lines
 
 
 def format_report(result: dict[str, Any]) -> str:
@@ -164,7 +291,7 @@ def format_report(result: dict[str, Any]) -> str:
     for name, v in result.get("tracking", {}).items():
         unit = units.get(name.rsplit("/", 1)[-1], "")
         lines.append(f"{name:<22} {v['mean']:.4f} ± {v['std']:.4f} {unit}")
-    return "\n".join(lines)
+    return "\n".join(lines + format_clip_table(result))
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="eval", version_base=None)
@@ -187,7 +314,8 @@ def _main(cfg: DictConfig) -> None:
             int_setting("episodes", cfg.episodes, 1)
         task = read_run_config(run_dir)["task"]
         out = writable_file(cfg.output, "output") if cfg.output else writable_file(run_dir / "eval.json", "run_dir")
-        over = eval_env_overrides(get_task(task).env_cfg(), bool(cfg.pushes), cfg.sampling)
+        clips = list(cfg.clips) if isinstance(cfg.clips, (list, ListConfig)) else cfg.clips
+        over = eval_env_overrides(get_task(task).env_cfg(), bool(cfg.pushes), cfg.sampling, clips)
         env, runner, resolved = load_run(run_dir, device=cfg.device, num_envs=cfg.num_envs,
                                          checkpoint=cfg.checkpoint, env_overrides=over, plan=cfg.plan)
     except (ConfigError, KeyError) as e:

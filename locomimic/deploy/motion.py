@@ -22,6 +22,7 @@ import numpy as np
 
 from locomimic.deploy.frames import slerp
 from locomimic.deploy.metadata import MetadataError, PolicyMetadata
+from locomimic.deploy.motion_file import MotionFormatError, split_clip_name
 from locomimic.deploy.motion_layout import read_motion_file
 
 MOTION_OUTPUTS = ("joint_pos", "joint_vel", "body_pos_w", "body_quat_w", "body_lin_vel_w", "body_ang_vel_w")
@@ -85,18 +86,39 @@ class MotionReference:
 class ClipReference(MotionReference):
     """A motion NPZ read exactly as training reads it (:func:`.motion_layout.read_motion_file`: the same
     validation and forward-kinematics check, here of the policy's robot ``model``), its joints reordered as
-    ``joint_names`` and its bodies as ``body_names``. ``model_name`` names the robot in messages."""
+    ``joint_names`` and its bodies as ``body_names``. ``model_name`` names the robot in messages.
+
+    ``path`` may name a dataset clip with its frame range, ``walk.npz[100:400]`` (frames 100 .. 399; see
+    :mod:`locomimic.motions.dataset`), as the policy's ``motion_clips`` metadata lists them."""
 
     def __init__(self, path: str | Path, joint_names: list[str], body_names: list[str], model: mujoco.MjModel,
                  step_dt: float, model_name: str = "policy's robot"):  # fmt: skip
-        clip = read_motion_file(path, lambda arrays: (model, model_name), joint_names, body_names)
-        self._arrays = {k: clip.arrays[k].astype(np.float64) for k in MOTION_OUTPUTS}
+        file, frames = (path, None) if Path(path).exists() else split_clip_name(str(path))
+        clip = read_motion_file(file, lambda arrays: (model, model_name), joint_names, body_names)
+        count = clip.arrays["joint_pos"].shape[0]
+        start, end = frames or (0, count)
+        if end > count:
+            raise MotionFormatError(f"{path}: frames [{start}, {end}] are outside the clip's {count} frames "
+                                    f"(expected 0 <= start < end <= {count})")  # fmt: skip
+        self._arrays = {k: clip.arrays[k][start:end].astype(np.float64) for k in MOTION_OUTPUTS}
         self.body_names = list(body_names)
-        super().__init__(clip.fps, clip.arrays["joint_pos"].shape[0], step_dt, str(path))
+        super().__init__(clip.fps, end - start, step_dt, str(path))
 
     def _frames(self, i0: int, i1: int) -> tuple[MotionFrame, MotionFrame]:
         a = self._arrays
         return tuple(MotionFrame(self.body_names, *(a[k][i] for k in MOTION_OUTPUTS)) for i in (i0, i1))
+
+
+def is_training_clip(motion: str | Path, clips: list[str]) -> bool:
+    """Whether ``motion`` (a file, or ``file[start:end]``) is one of the dataset ``clips`` a policy was
+    trained on (its ``motion_clips`` metadata: names below the dataset's folder, so compared as path tails)."""
+    file, frames = split_clip_name(str(motion)) if not Path(motion).exists() else (str(motion), None)
+    path = Path(file).as_posix()
+    for name in clips:
+        trained, trained_frames = split_clip_name(name)
+        if trained_frames == frames and (path == trained or path.endswith("/" + trained)):
+            return True
+    return False
 
 
 class BakedReference(MotionReference):

@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import math
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,7 @@ import numpy as np
 
 from locomimic.deploy.metadata import MetadataError, open_policy
 from locomimic.deploy.metrics import ERROR_UNITS, FallDetector, TrackingErrors
-from locomimic.deploy.motion import BakedReference, ClipReference, MotionFrame, MotionReference
+from locomimic.deploy.motion import BakedReference, ClipReference, MotionFrame, MotionReference, is_training_clip
 from locomimic.deploy.observations import DeployState, ObservationBuilder
 from locomimic.deploy.robot import DeployRobot
 from locomimic.utils.config import ConfigError
@@ -63,6 +64,11 @@ class Sim2Sim:
                                 f"on the reference)")  # fmt: skip
         root = robot.model.body(robot.root_body_id).name
         if motion is not None:
+            trained = meta.strings("motion_clips") if "motion_clips" in meta else []
+            if trained and not is_training_clip(motion, trained):
+                shown = ", ".join(trained[:5]) + (f", ... ({len(trained)} clips)" if len(trained) > 5 else "")
+                warnings.warn(f"--motion {motion}: not one of the clips {meta.path.name} was trained on ({shown}); "
+                              f"the tracking errors judge a motion it has not seen", stacklevel=2)  # fmt: skip
             names = list(dict.fromkeys((root, self.anchor_body_name, *meta.strings("body_names", "the reference"))))
             return ClipReference(motion, robot.model_joint_names, names, robot.model, robot.step_dt,
                                  model_name=f"robot of {meta.path.name}")

@@ -271,7 +271,7 @@ class MotionCommand(CommandTerm):
         self.steps += 1
         # the segments that end in this step: the episodes reset() ended, and the clips that run out now
         self.segment_ended.copy_(self._ending)
-        self.segment_failed.copy_(self._ending_failed)
+        torch.logical_and(self._ending_failed, self._ending, out=self.segment_failed)
         self.segment_clip.copy_(self._ending_clip)
         self.segment_steps.copy_(self._ending_steps)
         self._ending.zero_()
@@ -279,6 +279,7 @@ class MotionCommand(CommandTerm):
             ticks, _, end = self._ticks()
             due = ticks > end
             self.segment_ended |= due
+            self.segment_failed &= ~due
             torch.where(due, self.clip_ids, self.segment_clip, out=self.segment_clip)
             torch.where(due, self.steps - 1, self.segment_steps, out=self.segment_steps)
             self._resample(due)
@@ -312,7 +313,7 @@ class MotionCommand(CommandTerm):
         of clips. Empty for a single clip (the episode statistics say it). One host read."""
         if self.motion.num_clips == 1:
             return {}
-        stats = self._clip_stats.cpu()
+        stats = self._clip_stats.to("cpu", copy=True)  # a copy: the buffer is zeroed next
         self._clip_stats.zero_()
         seen = stats[:, 0] > 0
         if not bool(seen.any()):
