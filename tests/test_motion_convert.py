@@ -74,6 +74,34 @@ def test_analytic_motion_velocities(tmp_path, model, input_fps, joint_atol):
     assert np.abs(clip.joint_vel[:, others]).max() == 0.0
 
 
+def test_velocities_are_the_model_s_kinematics(model):
+    """The clip's velocities are what MuJoCo computes for the clip's own qpos / qvel: set a robot to a frame
+    (root pose and joints; root velocities and joint velocities from the clip) and every body moves at the
+    clip's velocity (mj_objectVelocity, an independent read of the same kinematics)."""
+    from locomimic.motions.synth import synthesize_walk
+
+    root_pos, root_quat, joint_pos, fps = synthesize_walk(duration_s=3.0, seed=1)
+    joint_pos[:, KNEE] += 0.3 * np.sin(np.arange(len(joint_pos)) / fps * 9.0)  # a fast joint too
+    clip = clip_from_qpos(model, root_pos, root_quat, joint_pos, fps, JOINT_NAMES, BODY_NAMES)
+    data = mujoco.MjData(model)
+    pelvis = BODY_NAMES.index("pelvis")
+    worst_lin = worst_ang = 0.0
+    for t in range(0, clip.num_frames, 7):
+        data.qpos[:3], data.qpos[3:7], data.qpos[7:] = root_pos[t], root_quat[t], joint_pos[t]
+        rot = quat_to_matrix(torch.from_numpy(root_quat[t])).numpy()
+        data.qvel[:3] = clip.body_lin_vel_w[t, pelvis]
+        data.qvel[3:6] = rot.T @ clip.body_ang_vel_w[t, pelvis]  # MuJoCo's free joint: body-frame angular velocity
+        data.qvel[6:] = clip.joint_vel[t]
+        mujoco.mj_forward(model, data)
+        res = np.zeros(6)
+        for b, name in enumerate(BODY_NAMES):
+            mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_XBODY, model.body(name).id, res, 0)  # body frame
+            worst_ang = max(worst_ang, np.abs(res[:3] - clip.body_ang_vel_w[t, b]).max())
+            worst_lin = max(worst_lin, np.abs(res[3:] - clip.body_lin_vel_w[t, b]).max())
+    assert worst_lin < 1e-5 and worst_ang < 1e-5
+    assert np.abs(clip.body_lin_vel_w).max() > 0.5 and np.abs(clip.body_ang_vel_w).max() > 1.0  # it moves
+
+
 def test_resample_interpolates_and_keeps_the_ends():
     s = np.sqrt(0.5)
     root_pos = np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]])

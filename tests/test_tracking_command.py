@@ -43,6 +43,19 @@ def test_reset_puts_the_robot_on_the_reference(env):
     torch.testing.assert_close(cmd.body_pos_relative_w, cmd.body_pos_w, atol=1e-5, rtol=0)
 
 
+def test_a_robot_set_from_the_clip_moves_at_the_clip_s_velocities():
+    """The reference velocities are the kinematic chain's: a robot written from the clip's qpos / qvel (reset
+    without noise, at frames mid-walk) has the clip's body velocities in the simulator, to float precision."""
+    env = locomimic.make("Tracking-Flat-G1", num_envs=8, cfg=quiet_tracking_cfg(pushes=False, sampling_mode="uniform"))
+    torch.manual_seed(0)
+    env.reset()
+    cmd = env.command_manager.get_term("motion")
+    assert (cmd.motion_time > 1.0).sum() >= 4  # most worlds walk (the clip stands for its first second)
+    assert cmd.body_lin_vel_w.abs().max() > 1.0 and cmd.body_ang_vel_w.abs().max() > 2.0
+    torch.testing.assert_close(cmd.robot_body_lin_vel_w, cmd.body_lin_vel_w, atol=1e-5, rtol=0)
+    torch.testing.assert_close(cmd.robot_body_ang_vel_w, cmd.body_ang_vel_w, atol=1e-5, rtol=0)
+
+
 def test_reset_noise_stays_in_its_ranges():
     env = locomimic.make("Tracking-Flat-G1", num_envs=8, cfg=quiet_tracking_cfg(reset_noise=True, encoder_bias=True))
     env.reset()

@@ -123,7 +123,8 @@ def test_eval_command_writes_json(run, tmp_path):
     for key in ("error_body_pos", "error_body_rot", "error_joint_pos", "error_anchor_pos"):
         assert tracking[key]["mean"] >= 0, key
     assert result["tracking_units"]["error_body_pos"] == "m" and result["tracking_units"]["error_body_rot"] == "rad"
-    assert not result["noise"] and not result["pushes"] and result["sampling"] == "start"
+    assert not result["noise"] and not result["pushes"] and result["sampling"] == "sequence"
+    assert "clips" not in result  # one clip: no per-clip table
     assert "mean return" in proc.stdout
 
 
@@ -143,7 +144,7 @@ def test_evaluate_works_without_a_motion_command():
     assert eval_env_overrides(get_task("Cartpole").env_cfg(), pushes=False, sampling="start") == {}
     from locomimic.utils.config import ConfigError
 
-    with pytest.raises(ConfigError, match="sampling='sometimes': expected start, uniform, adaptive or null"):
+    with pytest.raises(ConfigError, match="sampling='sometimes': expected sequence, start, uniform, adaptive or null"):
         eval_env_overrides(get_task("Cartpole").env_cfg(), pushes=False, sampling="sometimes")  # eval's and play's check
     env = locomimic.make("Cartpole", num_envs=3)
     runner = SimpleNamespace(act=lambda obs, deterministic=True: torch.zeros(3, 1))
