@@ -166,7 +166,7 @@ def test_per_clip_statistics_are_logged_aggregated(clips):
     everyone = torch.ones(4, dtype=torch.bool)
     cmd.reset(everyone, terminated=torch.tensor([True, False, True, False]))
     cmd.compute(dt)
-    assert cmd.segment_ended.all() and cmd.segment_failed.tolist() == [True, False, True, False]
+    assert cmd.segments.ended.all() and cmd.segments.failed.tolist() == [True, False, True, False]
     summary = env.log_summary()
     assert summary["clips/seen"] == 3
     assert summary["clips/length_min_s"] == pytest.approx(10 * dt)
@@ -180,7 +180,7 @@ def test_per_clip_statistics_are_logged_aggregated(clips):
     cmd.set_motion_time(cmd.motion.durations[cmd.clip_ids])
     cmd.steps.fill_(99)
     cmd.compute(dt)
-    assert cmd.segment_ended.all() and not cmd.segment_failed.any() and (cmd.segment_clip == 0).all()
+    assert cmd.segments.ended.all() and not cmd.segments.failed.any() and (cmd.segments.clip == 0).all()
     assert env.log_summary()["clips/failure_rate_max"] == 0.0
     single = tracking_env(str(clips / "a.npz"), num_envs=1)
     assert single.log_summary() == {}  # one clip: the episode statistics say it all

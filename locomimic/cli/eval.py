@@ -67,7 +67,7 @@ def _tracking_terms(env) -> dict[str, Any]:
 
 
 def _dataset_term(trackers: dict[str, Any]):
-    """The tracking term that plays several clips (``clip_names``, ``segment_ended`` ...), or None."""
+    """The tracking term that plays several clips (``clip_names``, ``segments``, ``rewind``), or None."""
     for term in trackers.values():
         if len(getattr(term, "clip_names", ())) > 1:
             return term
@@ -205,13 +205,14 @@ class _Segments:
         keep = (~done).float()  # a world that ends its episode holds its previous step's metrics
         self.err += errs * keep.unsqueeze(-1)
         self.err_steps += keep
-        ended = cmd.segment_ended
+        seg = cmd.segments
+        ended = seg.ended
         record = ended & active
         if bool(record.any()):
             ids = record.nonzero().squeeze(-1)
             mean_err = self.err[ids] / self.err_steps[ids].clamp_min(1).unsqueeze(-1)
-            table = torch.cat((torch.stack((cmd.segment_clip[ids].float(), cmd.segment_steps[ids].float(),
-                                            self.ret[ids], cmd.segment_failed[ids].float()), -1), mean_err), -1)
+            table = torch.cat((torch.stack((seg.clip[ids].float(), seg.steps[ids].float(), self.ret[ids],
+                                            seg.failed[ids].float()), -1), mean_err), -1)
             self.rows += table.tolist()
         self.ret.masked_fill_(ended, 0.0)
         self.err.masked_fill_(ended.unsqueeze(-1), 0.0)

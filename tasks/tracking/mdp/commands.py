@@ -1,8 +1,9 @@
 """The motion command: the reference the robot tracks, read from a motion clip at each world's clock.
 
-Every world has its own clip and clock. The clips are a dataset (``motion_file``: a file, folder, glob
-or manifest, :mod:`locomimic.motions.dataset`) held in one flat frame buffer with per-clip offsets
-(:class:`~locomimic.motions.MotionLibrary`), so a step costs the same for one clip or a thousand. The clock is exact: a start frame of the clip plus a count
+Every world has its own clip and clock. The clips are a dataset (``motion_file``: a file, folder,
+glob or manifest, :mod:`locomimic.motions.dataset`) held in one flat frame buffer with per-clip
+offsets (:class:`~locomimic.motions.MotionLibrary`), so a step costs the same for one clip or a
+thousand; :mod:`.segments` keeps the per-clip statistics. The clock is exact: a start frame of the clip plus a count
 of env steps, one step being ``step_dt x fps`` frames held as a fraction, so the reference lands on
 its stored frames without float drift however long the episode. :meth:`MotionCommand._update`
 advances the clock by one step and refreshes the reference; a world whose clip has run out restarts
@@ -35,6 +36,7 @@ from locomimic.managers.manager_term_config import CommandTermCfg
 from locomimic.motions import MotionLibrary, MotionState, load_npz
 from locomimic.motions.dataset import ClipSpec, load_clips, resolve_clips, select_clips
 from locomimic.tasks.tracking.mdp.sampling import MotionSampler
+from locomimic.tasks.tracking.mdp.segments import ClipSegments
 from locomimic.utils import math as lm
 
 _POSE_KEYS = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -66,6 +68,7 @@ class MotionCommand(CommandTerm):
     def motion_files(self) -> list[Path]:
         """The clips' files, each once, in clip order."""
         return list(dict.fromkeys(c.path for c in self.clips))
+
     error_units = {
         "error_anchor_pos": "m", "error_anchor_rot": "rad", "error_body_pos": "m", "error_body_rot": "rad",
         "error_body_lin_vel": "m/s", "error_body_ang_vel": "rad/s",
@@ -118,18 +121,8 @@ class MotionCommand(CommandTerm):
         """The reference at the clock, every motion body (see :attr:`body_pos_w` for the tracked ones)."""
         self._pose_lo, self._pose_hi = _ranges(cfg.pose_range, dev)
         self._vel_lo, self._vel_hi = _ranges(cfg.velocity_range, dev)
-        # the clip segment each world ended in this step (a world's time on one clip, from its start point to
-        # its episode's end or the clip's): written by _update, read by locomimic-eval's per-clip table
-        self.segment_ended = torch.zeros(n, dtype=torch.bool, device=dev)  # [N]
-        self.segment_failed = torch.zeros(n, dtype=torch.bool, device=dev)  # [N] ended by a termination
-        self.segment_clip = torch.zeros(n, dtype=torch.long, device=dev)  # [N]
-        self.segment_steps = torch.zeros(n, dtype=torch.long, device=dev)  # [N] env steps on the clip
-        self._ending = torch.zeros(n, dtype=torch.bool, device=dev)  # episodes ended by reset(), until _update
-        self._ending_failed = torch.zeros_like(self._ending)
-        self._ending_clip = torch.zeros_like(self.segment_clip)
-        self._ending_steps = torch.zeros_like(self.segment_steps)
-        self._clip_stats = torch.zeros(self.motion.num_clips, 3, device=dev)
-        """Per clip since the last :meth:`log_summary`: segments ended, their seconds, their failures."""
+        self.segments = ClipSegments(n, self.motion.num_clips, dev)
+        """The clip segments that ended in each step, and their per-clip sums (``locomimic-eval``, the logs)."""
         keys = (*self.error_units, "sampling_entropy")
         self._metric_table = torch.zeros(n, len(keys), device=dev)
         self.metrics.update({key: self._metric_table[:, k] for k, key in enumerate(keys)})  # views of one table
@@ -269,35 +262,20 @@ class MotionCommand(CommandTerm):
         """One env step of every clock (``dt`` is the env's ``step_dt``, fixed at construction)."""
         self.sampler.step()
         self.steps += 1
-        # the segments that end in this step: the episodes reset() ended, and the clips that run out now
-        self.segment_ended.copy_(self._ending)
-        torch.logical_and(self._ending_failed, self._ending, out=self.segment_failed)
-        self.segment_clip.copy_(self._ending_clip)
-        self.segment_steps.copy_(self._ending_steps)
-        self._ending.zero_()
         if self.cfg.restart_at_motion_end:
             ticks, _, end = self._ticks()
             due = ticks > end
-            self.segment_ended |= due
-            self.segment_failed &= ~due
-            torch.where(due, self.clip_ids, self.segment_clip, out=self.segment_clip)
-            torch.where(due, self.steps - 1, self.segment_steps, out=self.segment_steps)
+            self.segments.step(due, self.clip_ids, self.steps - 1, dt)  # the steps before this one
             self._resample(due)
         else:
+            self.segments.step(None, self.clip_ids, self.steps, dt)
             self._look_up_reference()  # held at the last frame
-        self.segment_ended &= self.segment_steps > 0  # not the empty ones of the start-up reset
-        ended = self.segment_ended
-        rows = torch.stack((ended.float(), ended * self.segment_steps * dt, (ended & self.segment_failed).float()), -1)
-        self._clip_stats.index_add_(0, self.segment_clip, rows)
 
     def reset(self, env_mask: torch.Tensor, terminated: torch.Tensor) -> dict[str, torch.Tensor]:
         """Count the failures (``terminated``) among ``env_mask`` at their motion time, then start anew."""
         failed = env_mask & terminated
         self.sampler.record_failures(self.clip_ids, self.motion_time, failed)
-        self._ending |= env_mask
-        torch.where(env_mask, failed, self._ending_failed, out=self._ending_failed)
-        torch.where(env_mask, self.clip_ids, self._ending_clip, out=self._ending_clip)
-        torch.where(env_mask, self.steps, self._ending_steps, out=self._ending_steps)
+        self.segments.end_episodes(env_mask, failed, self.clip_ids, self.steps)
         return super().reset(env_mask, terminated)
 
     def rewind(self) -> None:
@@ -305,32 +283,12 @@ class MotionCommand(CommandTerm):
         ``w``, and the clocks' segments in progress are dropped (the reset ends none)."""
         self.sampler.rewind()
         self.steps.zero_()
-        self._clip_stats.zero_()
+        self.segments.forget()
 
     def log_summary(self) -> dict[str, float]:
-        """Per-clip segment length [s] and failure rate since the last call, aggregated over the clips that
-        ended a segment (mean, min / max, the worst 3 by failure rate): a fixed set of keys for any number
-        of clips. Empty for a single clip (the episode statistics say it). One host read."""
-        if self.motion.num_clips == 1:
-            return {}
-        stats = self._clip_stats.to("cpu", copy=True)  # a copy: the buffer is zeroed next
-        self._clip_stats.zero_()
-        seen = stats[:, 0] > 0
-        if not bool(seen.any()):
-            return {"clips/seen": 0.0}
-        ids = seen.nonzero().squeeze(-1)
-        count = stats[ids, 0]
-        length, failure = stats[ids, 1] / count, stats[ids, 2] / count
-        out = {
-            "clips/seen": float(len(ids)),
-            "clips/length_mean_s": float(length.mean()), "clips/length_min_s": float(length.min()),
-            "clips/failure_rate_mean": float(failure.mean()), "clips/failure_rate_max": float(failure.max()),
-        }
-        worst = torch.argsort(failure, descending=True, stable=True)[:3]
-        for k, i in enumerate(worst.tolist(), start=1):
-            out[f"clips/worst{k}_id"] = float(ids[i])
-            out[f"clips/worst{k}_failure_rate"] = float(failure[i])
-        return out
+        """Per-clip segment lengths and failure rates since the last call, aggregated over the clips
+        (:meth:`ClipSegments.summary`); empty for a single clip, whose episode statistics say it."""
+        return {} if self.motion.num_clips == 1 else self.segments.summary()
 
     def _resample(self, env_mask: torch.Tensor) -> None:
         """New start points for ``env_mask``; the robot there is set to the reference plus noise."""
