@@ -76,16 +76,21 @@ def resolve_clips(motion_file: str | Path | Sequence[str | Path]) -> list[ClipSp
 
 
 def select_clips(specs: list[ClipSpec], patterns: Sequence[str] | None) -> list[ClipSpec]:
-    """The clips whose name matches one of ``patterns`` (shell patterns, ``walk_*``; None: all), in order."""
+    """The clips whose name matches one of ``patterns`` (shell patterns, ``walk_*``; None: all), in order.
+
+    A selection of clips that all have weight 0 (held out of training, evaluated now) weighs them equally."""
     if patterns is None:
         return specs
     patterns = [str(p) for p in ([patterns] if isinstance(patterns, str) else patterns)]
     names = [s.name for s in specs]
-    unmatched = [p for p in patterns if not fnmatch.filter(names, p)]
+    unmatched = [p for p in patterns if not any(fnmatch.fnmatchcase(n, p) for n in names)]
     if unmatched:
         shown = ", ".join(names[:8]) + (f", ... ({len(names)} clips)" if len(names) > 8 else "")
         raise MotionFormatError(f"clips={unmatched}: no clip of the dataset matches (clips: {shown})")
-    return [s for s in specs if any(fnmatch.fnmatchcase(s.name, p) for p in patterns)]
+    chosen = [s for s in specs if any(fnmatch.fnmatchcase(s.name, p) for p in patterns)]
+    if not any(s.weight > 0 for s in chosen):
+        chosen = [replace(s, weight=1.0) for s in chosen]
+    return chosen
 
 
 def load_clips(specs: Sequence[ClipSpec], load: Callable[[Path], object]) -> list:

@@ -70,6 +70,8 @@ def test_folder_glob_manifest_and_list_name_the_clips(clips, tmp_path):
     mixed = resolve_clips([str(clips / "c.npz"), str(relative)])
     assert [c.name for c in mixed] == ["c.npz", "a.npz", "b.npz"]
     assert [c.name for c in select_clips(specs, ["b.npz*", "c.*"])] == ["b.npz[10:50]", "c.npz"]
+    held_out = [dataclasses.replace(c, weight=0.0) if c.name == "c.npz" else c for c in specs]
+    assert [(c.name, c.weight) for c in select_clips(held_out, ["c.npz"])] == [("c.npz", 1.0)]  # evaluated alone
     with pytest.raises(MotionFormatError, match=r"clips=\['walk\*'\]: no clip of the dataset matches"):
         select_clips(specs, ["walk*"])
     # the same file in two folders: named by their paths below the common folder

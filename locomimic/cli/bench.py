@@ -89,9 +89,11 @@ def bench_sim(args) -> dict:
 
 def bench_env(args) -> dict:
     """Env steps/s of a registered task with all managers and random actions; share outside physics; the
-    seconds to build the env (``build_s``: the model, the managers, a motion dataset's clips loaded)."""
+    seconds to build the env once imports and kernels are warm (``build_s``: the model, the managers, a
+    motion dataset's clips read and checked), timed on a second build."""
     import torch
 
+    _make_env(args.model, args.num_envs, args.device, args.overrides)  # warm-up: imports, kernels, caches
     start = time.perf_counter()
     env = _make_env(args.model, args.num_envs, args.device, args.overrides)
     build_s = time.perf_counter() - start

@@ -194,6 +194,7 @@ class _Segments:
         import torch
 
         self.ret = torch.zeros(n, device=device)
+        self.length = torch.zeros(n, device=device)  # env steps (rewards) of the segment
         self.err = torch.zeros(n, num_errors, device=device)
         self.err_steps = torch.zeros(n, device=device)
         self.rows: list[list[float]] = []  # clip, steps, return, failed, errors...
@@ -202,6 +203,7 @@ class _Segments:
         import torch
 
         self.ret += reward
+        self.length += 1
         keep = (~done).float()  # a world that ends its episode holds its previous step's metrics
         self.err += errs * keep.unsqueeze(-1)
         self.err_steps += keep
@@ -211,10 +213,11 @@ class _Segments:
         if bool(record.any()):
             ids = record.nonzero().squeeze(-1)
             mean_err = self.err[ids] / self.err_steps[ids].clamp_min(1).unsqueeze(-1)
-            table = torch.cat((torch.stack((seg.clip[ids].float(), seg.steps[ids].float(), self.ret[ids],
+            table = torch.cat((torch.stack((seg.clip[ids].float(), self.length[ids], self.ret[ids],
                                             seg.failed[ids].float()), -1), mean_err), -1)
             self.rows += table.tolist()
         self.ret.masked_fill_(ended, 0.0)
+        self.length.masked_fill_(ended, 0.0)
         self.err.masked_fill_(ended.unsqueeze(-1), 0.0)
         self.err_steps.masked_fill_(ended, 0.0)
 
