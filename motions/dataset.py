@@ -130,7 +130,8 @@ def _resolve_one(item: str) -> list[ClipSpec]:
     if path.is_dir():
         files = sorted(path.rglob("*.npz"))
         if not files:
-            csv = " (it holds CSV files: convert them first, locomimic-motion convert)" if any(path.rglob("*.csv")) else ""
+            has_csv = any(path.rglob("*.csv"))
+            csv = " (it holds CSV files: convert them first, locomimic-motion convert)" if has_csv else ""
             raise MotionFormatError(f"motion_file={item!r}: the folder holds no .npz clip{csv}")
         return [ClipSpec(f, source=str(f)) for f in files]
     if path.suffix.lower() in MANIFEST_SUFFIXES:

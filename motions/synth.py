@@ -261,7 +261,8 @@ def cached_clip_path(name: str) -> Path:
 
 
 def default_walk_clip_path() -> Path:
-    """The embedded walk, ``$LOCOMIMIC_CACHE/motions/walk_r2.npz`` (:func:`cached_clip_path`), synthesized when missing."""
+    """The embedded walk, ``$LOCOMIMIC_CACHE/motions/walk_r2.npz`` (:func:`cached_clip_path`), synthesized
+    when missing."""
     path = cached_clip_path("walk")
     if not path.exists():
         save_npz(synthesize_walk_clip(), path)  # atomic: parallel workers never read half a file

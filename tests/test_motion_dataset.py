@@ -60,7 +60,8 @@ def test_folder_glob_manifest_and_list_name_the_clips(clips, tmp_path):
     assert [c.name for c in resolve_clips(str(clips / "[ab].npz"))] == ["a.npz", "b.npz"]
     sub = tmp_path / "sets"
     sub.mkdir()
-    path = manifest(sub, [{"file": str(clips / "a.npz"), "weight": 2}, {"file": str(clips / "b.npz"), "frames": [10, 50]},
+    path = manifest(sub, [{"file": str(clips / "a.npz"), "weight": 2},
+                          {"file": str(clips / "b.npz"), "frames": [10, 50]},
                           str(clips / "c.npz")])  # an entry may be just the file
     specs = resolve_clips(path)
     assert [(c.name, c.weight, c.frames) for c in specs] == [("a.npz", 2.0, None), ("b.npz[10:50]", 1.0, (10, 50)),

@@ -7,7 +7,8 @@ table of every clip (:func:`evaluate`). Observation noise and push events are of
 motion commands play their clips in turn from their first frames (``sampling=sequence``, the
 default), start from a clip's first frame drawn by weight (``sampling=start``) or uniformly in it
 (``sampling=uniform``); ``clips='[walk_*,dance.npz]'`` evaluates only the clips matching those
-patterns. Every env runs ``ceil(episodes / num_envs)`` full episodes; the result is printed and written as JSON (default ``<run_dir>/eval.json``).
+patterns. Every env runs ``ceil(episodes / num_envs)`` full episodes; the result is printed and
+written as JSON (default ``<run_dir>/eval.json``).
 """
 
 from __future__ import annotations

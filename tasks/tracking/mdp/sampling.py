@@ -111,7 +111,8 @@ class MotionSampler:
         for j, weight in self.kernel:
             smoothed[: self.num_bins - j] += weight * self.failures[j:]
         clip_total = torch.zeros_like(self.clip_weights).index_add_(0, self.bin_clip, smoothed)[self.bin_clip]  # [B]
-        within = (1.0 - self.uniform_ratio) * smoothed / clip_total.clamp_min(1e-12) + self.uniform_ratio * self._bin_share
+        adaptive = smoothed / clip_total.clamp_min(1e-12)  # within each clip
+        within = (1.0 - self.uniform_ratio) * adaptive + self.uniform_ratio * self._bin_share
         mixed = self.clip_weights[self.bin_clip] * within
         torch.where(clip_total > 0, mixed, self.uniform, out=self._probabilities)  # in place: read by recorded steps
         self._probabilities_version = self.failures._version

@@ -54,7 +54,8 @@ class ClipSegments:
             torch.where(clip_done, steps, self.steps, out=self.steps)
         self.ended &= self.steps > 0
         e = self.ended
-        self.per_clip.index_add_(0, self.clip, torch.stack((e.float(), e * self.steps * dt, (e & self.failed).float()), -1))
+        rows = torch.stack((e.float(), e * self.steps * dt, (e & self.failed).float()), -1)  # [N, 3]
+        self.per_clip.index_add_(0, self.clip, rows)
 
     def forget(self) -> None:
         """Drop the sums and the episodes recorded for the next step."""
