@@ -74,6 +74,34 @@ def test_analytic_motion_velocities(tmp_path, model, input_fps, joint_atol):
     assert np.abs(clip.joint_vel[:, others]).max() == 0.0
 
 
+def test_velocities_are_the_model_s_kinematics(model):
+    """The clip's velocities are what MuJoCo computes for the clip's own qpos / qvel: set a robot to a frame
+    (root pose and joints; root velocities and joint velocities from the clip) and every body moves at the
+    clip's velocity (mj_objectVelocity, an independent read of the same kinematics)."""
+    from locomimic.motions.synth import synthesize_walk
+
+    root_pos, root_quat, joint_pos, fps = synthesize_walk(duration_s=3.0, seed=1)
+    joint_pos[:, KNEE] += 0.3 * np.sin(np.arange(len(joint_pos)) / fps * 9.0)  # a fast joint too
+    clip = clip_from_qpos(model, root_pos, root_quat, joint_pos, fps, JOINT_NAMES, BODY_NAMES)
+    data = mujoco.MjData(model)
+    pelvis = BODY_NAMES.index("pelvis")
+    worst_lin = worst_ang = 0.0
+    for t in range(0, clip.num_frames, 7):
+        data.qpos[:3], data.qpos[3:7], data.qpos[7:] = root_pos[t], root_quat[t], joint_pos[t]
+        rot = quat_to_matrix(torch.from_numpy(root_quat[t])).numpy()
+        data.qvel[:3] = clip.body_lin_vel_w[t, pelvis]
+        data.qvel[3:6] = rot.T @ clip.body_ang_vel_w[t, pelvis]  # MuJoCo's free joint: body-frame angular velocity
+        data.qvel[6:] = clip.joint_vel[t]
+        mujoco.mj_forward(model, data)
+        res = np.zeros(6)
+        for b, name in enumerate(BODY_NAMES):
+            mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_XBODY, model.body(name).id, res, 0)  # body frame
+            worst_ang = max(worst_ang, np.abs(res[:3] - clip.body_ang_vel_w[t, b]).max())
+            worst_lin = max(worst_lin, np.abs(res[3:] - clip.body_lin_vel_w[t, b]).max())
+    assert worst_lin < 1e-5 and worst_ang < 1e-5
+    assert np.abs(clip.body_lin_vel_w).max() > 0.5 and np.abs(clip.body_ang_vel_w).max() > 1.0  # it moves
+
+
 def test_resample_interpolates_and_keeps_the_ends():
     s = np.sqrt(0.5)
     root_pos = np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]])
@@ -182,7 +210,10 @@ def test_real_clip_velocities_integrate_to_positions(dance):
     # trapezoid integration of the velocities follows the positions over the whole 131 s, no drift
     integrated = pos[0] + np.concatenate([np.zeros_like(pos[:1]), np.cumsum((vel[1:] + vel[:-1]) / 2 * dt, axis=0)])
     err = np.linalg.norm(integrated - pos, axis=-1)
-    assert err.max() < 0.025 and np.median(err) < 1e-3  # measured: 1.7 cm max (fast wrists), 0.4 mm median
+    # measured: 6.4 cm max (fast wrists), 1.4 mm median: the velocities are the kinematic chain's at each
+    # frame (the simulator's for that qpos / qvel), not chords of the positions, so they integrate to them
+    # only up to the curvature of the resampled path
+    assert err.max() < 0.08 and np.median(err) < 2e-3
     joints = clip.joint_pos.astype(np.float64)
     joint_vel = clip.joint_vel.astype(np.float64)
     steps = np.cumsum((joint_vel[1:] + joint_vel[:-1]) / 2 * dt, axis=0)
@@ -198,18 +229,14 @@ def test_real_clip_velocities_integrate_to_positions(dance):
         integrated_q.append(quat_mul(step, integrated_q[-1]))
     assert quat_error_magnitude(torch.stack(integrated_q), quat).max() < 0.03  # measured 0.017 rad, whole clip
 
-    # and exactly: each central difference spans two frames, so leapfrog from frames 0 and 1 rebuilds all
-    leap = 2 * dt * vel[1:-1]  # moves frame t-1 to frame t+1
-    rebuilt = np.empty_like(pos)
-    rebuilt[0::2] = pos[0] + np.concatenate([np.zeros_like(pos[:1]), np.cumsum(leap[0::2], axis=0)])[: len(pos[0::2])]
-    rebuilt[1::2] = pos[1] + np.concatenate([np.zeros_like(pos[:1]), np.cumsum(leap[1::2], axis=0)])[: len(pos[1::2])]
-    assert np.abs(rebuilt - pos).max() < 1e-4
-    quat_all = torch.from_numpy(clip.body_quat_w).double()
-    leap_q = quat_from_rotvec(2 * dt * torch.from_numpy(clip.body_ang_vel_w[1:-1]).double())
-    rebuilt_q = [quat_all[0], quat_all[1]]
-    for step in leap_q:
-        rebuilt_q.append(quat_mul(step, rebuilt_q[-2]))
-    assert quat_error_magnitude(torch.stack(rebuilt_q), quat_all).max() < 1e-4
+    # and exactly where the velocity is a central difference of the state: the root's position and the
+    # joints (qvel); each spans two frames, so leapfrog from frames 0 and 1 rebuilds all
+    for x, v in ((pos[:, pelvis], vel[:, pelvis]), (joints, joint_vel)):
+        leap = 2 * dt * v[1:-1]  # moves frame t-1 to frame t+1
+        rebuilt = np.empty_like(x)
+        rebuilt[0::2] = x[0] + np.concatenate([np.zeros_like(x[:1]), np.cumsum(leap[0::2], axis=0)])[: len(x[0::2])]
+        rebuilt[1::2] = x[1] + np.concatenate([np.zeros_like(x[:1]), np.cumsum(leap[1::2], axis=0)])[: len(x[1::2])]
+        assert np.abs(rebuilt - x).max() < 2e-4
 
 
 def test_real_clip_resampling_and_round_trip(dance):

@@ -43,6 +43,19 @@ def test_reset_puts_the_robot_on_the_reference(env):
     torch.testing.assert_close(cmd.body_pos_relative_w, cmd.body_pos_w, atol=1e-5, rtol=0)
 
 
+def test_a_robot_set_from_the_clip_moves_at_the_clip_s_velocities():
+    """The reference velocities are the kinematic chain's: a robot written from the clip's qpos / qvel (reset
+    without noise, at frames mid-walk) has the clip's body velocities in the simulator, to float precision."""
+    env = locomimic.make("Tracking-Flat-G1", num_envs=8, cfg=quiet_tracking_cfg(pushes=False, sampling_mode="uniform"))
+    torch.manual_seed(0)
+    env.reset()
+    cmd = env.command_manager.get_term("motion")
+    assert (cmd.motion_time > 1.0).sum() >= 4  # most worlds walk (the clip stands for its first second)
+    assert cmd.body_lin_vel_w.abs().max() > 1.0 and cmd.body_ang_vel_w.abs().max() > 2.0
+    torch.testing.assert_close(cmd.robot_body_lin_vel_w, cmd.body_lin_vel_w, atol=1e-5, rtol=0)
+    torch.testing.assert_close(cmd.robot_body_ang_vel_w, cmd.body_ang_vel_w, atol=1e-5, rtol=0)
+
+
 def test_reset_noise_stays_in_its_ranges():
     env = locomimic.make("Tracking-Flat-G1", num_envs=8, cfg=quiet_tracking_cfg(reset_noise=True, encoder_bias=True))
     env.reset()
@@ -171,12 +184,17 @@ def test_adaptive_sampling_shifts_toward_failing_bins():
     assert float(s.entropy()) < 0.8
     _, start = s.sample(2000)
     assert float(((start >= 6) & (start < 7)).float().mean()) > 0.4
-    # the kernel stays within a clip: a failure at the start of clip 1 raises no bin of clip 0
-    two = MotionSampler(torch.tensor([3.0, 3.0]), torch.tensor([1.0, 1.0]), mode="adaptive", kernel_size=3)
+    # per clip: a failure at the start of clip 1 moves clip 1's bins only (the kernel stays within the
+    # clip), and each clip keeps its weight's share of the starts
+    two = MotionSampler(torch.tensor([3.0, 3.0]), torch.tensor([1.0, 3.0]), mode="adaptive", kernel_size=3,
+                        uniform_ratio=0.1)
     two.record_failures(torch.tensor([1]), torch.tensor([0.5]), torch.tensor([True]))
     two.step()
     q = two.probabilities()
-    assert q[3] > 0.5 and (q[:3] == q[4:].min()).all()
+    torch.testing.assert_close(q[:3], torch.full((3,), 0.25 / 3))  # clip 0 untouched: uniform over its bins
+    torch.testing.assert_close(q[3:], 0.75 * torch.tensor([0.9 + 0.1 / 3, 0.1 / 3, 0.1 / 3]))
+    clips, _ = two.sample(20000)
+    assert abs(float((clips == 1).float().mean()) - 0.75) < 0.02
     # failures fade with the moving average, but the ranking remains
     for _ in range(100):
         s.step()

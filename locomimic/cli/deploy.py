@@ -30,7 +30,8 @@ def main(argv: list[str] | None = None) -> int:
     sim = commands.add_parser("sim2sim", help="run the policy in plain MuJoCo from its metadata alone")
     sim.add_argument("policy", type=Path, help="the exported policy (.onnx)")
     sim.add_argument("--motion", type=Path, default=None,
-                     help="motion clip (NPZ) for a tracking policy; default: the clip baked into the file")
+                     help="motion clip (NPZ, or a dataset clip FILE[START:END] as the metadata's motion_clips names "
+                          "it) for a tracking policy; default: the clip baked into the file")
     sim.add_argument("--command", default=None,
                      help="a velocity policy's command: vx=..,vy=..,wz=.. held throughout, or a schedule file "
                           "(.yaml / .csv of timed entries t,vx,vy,wz); default: stand (all zero)")
