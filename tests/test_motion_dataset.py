@@ -119,6 +119,19 @@ def test_bad_datasets_fail_in_one_line(clips, tmp_path):
         tracking_env(cases[2][0], num_envs=1)
 
 
+def test_a_bad_manifest_is_refused_with_the_config_before_the_env_is_built(tmp_path, monkeypatch):
+    from locomimic.envs import ManagerBasedRlEnvCfg
+    from locomimic.envs.manager_based_rl_env_cfg import check_env_cfg
+    from locomimic.tasks.tracking.tracking_env_cfg import TrackingEnvCfg
+
+    path = manifest(tmp_path, [{"file": "missing.npz"}])
+    cfg = TrackingEnvCfg(motion_file=str(path))
+    monkeypatch.setattr("locomimic.sim.Simulation.__init__", lambda *a, **k: pytest.fail("the simulator was started"))
+    with pytest.raises(MotionFormatError, match=rf"^{path}: clips\[0\]: field file: missing.npz: no such file"):
+        check_env_cfg(cfg)
+    assert ManagerBasedRlEnvCfg.check(cfg) is None  # the base hook checks nothing
+
+
 # ---------------------------------------------------------------------- sampling and statistics
 def test_weights_are_honoured_over_many_resets(clips, tmp_path):
     """Adaptive sampling (the default) with failures in clip 0: each clip keeps its weight's share of the starts."""

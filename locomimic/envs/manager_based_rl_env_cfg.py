@@ -54,12 +54,17 @@ class ManagerBasedRlEnvCfg:
     (see :mod:`locomimic.envs.step_graph`); ignored on CPU and for envs with curriculum terms.
     Off by default until the replay is checked against the eager step on a GPU."""
 
+    def check(self) -> None:
+        """A task's checks beyond the numbers (e.g. that the files it reads exist), run by :func:`check_env_cfg`
+        before anything is built; raise a ConfigError naming the key. None by default."""
+
 
 def check_env_cfg(cfg: ManagerBasedRlEnvCfg) -> None:
     """Raise a ConfigError naming every bad number of the env config (sim, scene, every term and its params),
-    keyed as the command line sets it (``env.sim.timestep``; the worlds are ``env.num_envs``), and an episode
-    shorter than one env step."""
+    keyed as the command line sets it (``env.sim.timestep``; the worlds are ``env.num_envs``), an episode
+    shorter than one env step, and the task's own :meth:`~ManagerBasedRlEnvCfg.check`."""
     check_config(cfg, "env", renames={"env.scene.num_envs": "env.num_envs"})
+    cfg.check()
     length, step = cfg.episode_length_s, cfg.sim.timestep * cfg.decimation
     if not length >= step:  # shorter would end every episode at its first step
         raise ConfigError(f"env.episode_length_s={length!r}: expected a positive number of seconds, at least one env "

@@ -28,6 +28,7 @@ from locomimic.managers import (
     UniformNoiseCfg,
 )
 from locomimic.robots.unitree_g1 import ACTION_SCALE, FOOT_GEOM_NAMES, G1_ENTITY_CFG, g1_spec
+from locomimic.motions.dataset import resolve_clips, select_clips
 from locomimic.scene import EntityCfg, InitialStateCfg, SceneCfg
 from locomimic.sim import SimulationCfg
 from locomimic.tasks.tracking import mdp as tmdp
@@ -134,7 +135,8 @@ class check_observation_dims:
 @dataclass(kw_only=True)
 class TrackingEnvCfg(ManagerBasedRlEnvCfg):
     motion_file: str | list[str] | None = None
-    """Motion clip(s) (NPZ) to track; None: the embedded synthesized walk (made and cached on first use)."""
+    """Motion clip(s) to track: NPZ files, folders, globs or manifests (:mod:`locomimic.motions.dataset`); None:
+    the embedded synthesized walk (made and cached on first use)."""
     scene: SceneCfg = field(default_factory=lambda: SceneCfg(num_envs=4096, entities={"robot": TRACKING_G1_CFG}))
     """4096 worlds of the G1 with sole contact priority, on the plane."""
     sim: SimulationCfg = field(
@@ -204,6 +206,16 @@ class TrackingEnvCfg(ManagerBasedRlEnvCfg):
         }
     )
     """Pushes, sole friction and torso CoM randomization, encoder bias, the observation width check."""
+
+    def check(self) -> None:
+        """Every motion command's dataset (its own ``motion_file`` or this one) names clips that exist, before the
+        env is built: a typo in a manifest costs a second, not the simulator's start (frame ranges are checked when
+        the clips are read)."""
+        for term in self.commands.values():
+            if isinstance(term, tmdp.MotionCommandCfg):
+                files = term.motion_file if term.motion_file is not None else self.motion_file
+                if files is not None:
+                    select_clips(resolve_clips(files), term.clips)
 
 
 def tracking_no_state_estimation_cfg() -> TrackingEnvCfg:
