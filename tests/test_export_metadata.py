@@ -102,3 +102,18 @@ def test_the_per_term_lists_follow_each_term_s_clip_scale_and_history(tmp_path):
     assert meta["observation_terms_history_length"] == "0,3"
     assert meta["observation_terms_flatten_history_dim"] == "1,1"
     assert meta["observation_dims"] == "2,6"  # the history is flattened into the term's width
+
+
+def test_a_failed_export_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):
+    from locomimic.export.onnx import export_onnx
+
+    path = export_onnx(nn.Linear(3, 2), 3, tmp_path / "policy.onnx")
+    before = path.read_bytes()
+
+    def broken(model):
+        raise RuntimeError("checker says no")
+
+    monkeypatch.setattr("onnx.checker.check_model", broken)
+    with pytest.raises(RuntimeError, match="checker says no"):
+        export_onnx(nn.Linear(3, 4), 3, path)
+    assert path.read_bytes() == before and [p.name for p in tmp_path.iterdir()] == ["policy.onnx"]

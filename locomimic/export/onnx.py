@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +23,8 @@ import onnx
 import torch
 from torch import nn
 
-from locomimic.utils.config import ConfigError, cfg_to_dict
+from locomimic.utils.config import cfg_to_dict
+from locomimic.utils.files import atomic_path
 
 
 def format_metadata(value: Any) -> str:
@@ -42,29 +44,30 @@ def export_onnx(
     metadata: dict[str, Any] | None = None,
     opset: int = 18,
     extra_inputs: dict[str, tuple[int, ...]] | None = None,
+    output_names: Sequence[str] = ("actions",),
 ) -> Path:
     """Trace ``module`` (``obs [B, obs_dim] -> actions [B, A]``) to ``path``; returns the path.
 
-    ``extra_inputs`` names further inputs (e.g. ``{"time_step": (1,)}``) passed after ``obs``.
+    ``extra_inputs`` names further inputs (e.g. ``{"time_step": (1,)}``) passed after ``obs``;
+    ``output_names`` names the outputs, in the module's order. The file is written beside ``path`` and
+    renamed over it once whole (:func:`~locomimic.utils.files.atomic_path`): a failed export leaves the old one.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     module = copy.deepcopy(module).to("cpu").eval()
     inputs = [torch.zeros(1, obs_dim)]
     names = ["obs"]
     for name, shape in (extra_inputs or {}).items():
         inputs.append(torch.zeros(1, *shape))
         names.append(name)
-    tmp = path.with_suffix(".tmp.onnx")  # renamed over ``path`` once whole: a failed export leaves the old file
-    try:
+    path = Path(path)
+    with atomic_path(path) as tmp:
         torch.onnx.export(
             module,
             tuple(inputs),
             str(tmp),
             input_names=names,
-            output_names=["actions"],
+            output_names=list(output_names),
             opset_version=opset,
-            dynamic_axes={n: {0: "batch"} for n in names + ["actions"]},
+            dynamic_axes={n: {0: "batch"} for n in [*names, *output_names]},
             dynamo=False,
         )
         model = onnx.load(str(tmp))
@@ -73,11 +76,6 @@ def export_onnx(
             entry.key, entry.value = key, format_metadata(value)
         onnx.checker.check_model(model)
         onnx.save(model, str(tmp))
-        tmp.replace(path)
-    except OSError as e:
-        raise ConfigError(f"cannot write {path}: {e.strerror or e}") from None
-    finally:
-        tmp.unlink(missing_ok=True)
     return path
 
 

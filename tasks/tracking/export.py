@@ -15,6 +15,7 @@ from pathlib import Path
 
 import torch
 
+from locomimic.deploy.motion import MOTION_OUTPUTS
 from locomimic.tasks.tracking.mdp.commands import MotionCommand
 
 
@@ -28,7 +29,6 @@ def motion_command_of(env) -> MotionCommand | None:
 
 
 # ---------------------------------------------------------------------- the motion baked in
-MOTION_OUTPUTS = ("joint_pos", "joint_vel", "body_pos_w", "body_quat_w", "body_lin_vel_w", "body_ang_vel_w")
 
 
 class PolicyWithMotion(torch.nn.Module):
@@ -63,33 +63,20 @@ def export_policy_with_motion(runner, env, path: str | Path, clip: int = 0, atol
 
     ``run_path`` is written as mjlab's metadata key of that name (where the policy came from)."""
     import numpy as np
-    import onnx
     import onnxruntime as ort
 
     from locomimic.export import env_metadata
-    from locomimic.export.onnx import format_metadata
+    from locomimic.export.onnx import export_onnx
 
     cmd = motion_command_of(env)
     if cmd is None:
         raise ValueError(f"export_policy_with_motion: {type(env.cfg).__name__} has no motion command")
     policy = runner.alg.get_policy()
     module = PolicyWithMotion(policy.as_onnx(verbose=False), cmd, clip).eval()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     names = ["actions", *MOTION_OUTPUTS]
-    dummy = (torch.zeros(1, policy.obs_dim), torch.zeros(1, 1))
-    torch.onnx.export(
-        module, dummy, str(path), input_names=["obs", "time_step"], output_names=names, opset_version=18,
-        dynamic_axes={n: {0: "batch"} for n in ["obs", "time_step", *names]}, dynamo=False,
-    )
-    model = onnx.load(str(path))
     meta = {**env_metadata(env, run_path=run_path), "motion_fps": float(cmd.motion.fps[clip]),
             "motion_num_frames": module.num_frames}
-    for key, value in meta.items():
-        entry = model.metadata_props.add()
-        entry.key, entry.value = key, format_metadata(value)
-    onnx.checker.check_model(model)
-    onnx.save(model, str(path))
+    path = export_onnx(module, policy.obs_dim, path, meta, extra_inputs={"time_step": (1,)}, output_names=names)
 
     obs = torch.cat([runner.env.get_observations()[g] for g in policy.obs_groups], dim=-1)[:8].cpu().float()
     steps = torch.linspace(0, module.num_frames + 5, obs.shape[0]).round().unsqueeze(-1)
