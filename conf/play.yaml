@@ -15,7 +15,8 @@ video: null           # render env 0 offscreen: an .mp4 path, or a folder (no su
 viewer: none          # none | web (viser in a browser: the viewer extra) | native (MuJoCo's window); docs/viewer.md
 host: 127.0.0.1       # viewer=web: the address served (127.0.0.1: this machine only)
 port: 8080            # viewer=web: the port served
-sampling: start       # motion commands: start | uniform | adaptive | null (the run's own)
+sampling: start       # motion commands: sequence | start | uniform | adaptive | null (the run's own)
+clips: null           # motion datasets: only the clips matching these patterns, e.g. clips="[walk_*,dance.npz]"
 defaults:
   - _self_
   - override hydra/job_logging: disabled

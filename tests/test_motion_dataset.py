@@ -272,6 +272,14 @@ def test_eval_command_selects_clips(run, tmp_path):
     assert proc.returncode == 2 and "clips=['zz*']: no clip of the dataset matches" in proc.stderr
 
 
+def test_play_selects_clips_as_eval_does(run):
+    play = [sys.executable, "-m", "locomimic.cli.play", f"run_dir={run}", "num_envs=2", "device=cpu", "steps=3"]
+    proc = subprocess.run([*play, "clips=[c.npz]"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0 and "episodes" in proc.stdout, proc.stderr
+    proc = subprocess.run([*play, "clips=[zz*]"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2 and "clips=['zz*']: no clip of the dataset matches" in proc.stderr
+
+
 def test_sim2sim_takes_any_clip_of_the_set(run, clips, tmp_path):
     from locomimic.deploy import Sim2Sim
 

@@ -16,11 +16,12 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import hydra
-from omegaconf import DictConfig, ListConfig
+from omegaconf import DictConfig
 
 from locomimic.conf import CONF_DIR
 
@@ -28,7 +29,7 @@ from locomimic.conf import CONF_DIR
 SAMPLING_CHOICES = (None, "sequence", "start", "uniform", "adaptive")
 
 
-def eval_env_overrides(env_cfg, pushes: bool, sampling: str | None, clips: list[str] | None = None) -> dict[str, Any]:
+def eval_env_overrides(env_cfg, pushes: bool, sampling: str | None, clips: str | Sequence[str] | None = None) -> dict[str, Any]:
     """Overrides of a task's env config for evaluation and play: pushes off unless ``pushes``,
     motion commands sampling their starts as ``sampling`` says (None: as the run trained) and playing
     only the dataset clips matching ``clips`` (shell patterns over the clip names; None: all)."""
@@ -319,8 +320,7 @@ def _main(cfg: DictConfig) -> None:
             int_setting("episodes", cfg.episodes, 1)
         task = read_run_config(run_dir)["task"]
         out = writable_file(cfg.output, "output") if cfg.output else writable_file(run_dir / "eval.json", "run_dir")
-        clips = list(cfg.clips) if isinstance(cfg.clips, (list, ListConfig)) else cfg.clips
-        over = eval_env_overrides(get_task(task).env_cfg(), bool(cfg.pushes), cfg.sampling, clips)
+        over = eval_env_overrides(get_task(task).env_cfg(), bool(cfg.pushes), cfg.sampling, cfg.clips)
         env, runner, resolved = load_run(run_dir, device=cfg.device, num_envs=cfg.num_envs,
                                          checkpoint=cfg.checkpoint, env_overrides=over, plan=cfg.plan)
     except (ConfigError, KeyError) as e:

@@ -130,7 +130,7 @@ def _main(cfg: DictConfig) -> None:
         run_task = cfg.task if no_run else read_run_config(run_dir)["task"]
         task = cfg.task or viewing_task(run_task)
         # motion commands start where asked, over the run's own mode (e.g. SAC's uniform sampling)
-        over = eval_env_overrides(get_task(task).env_cfg(), pushes=True, sampling=cfg.sampling)
+        over = eval_env_overrides(get_task(task).env_cfg(), pushes=True, sampling=cfg.sampling, clips=cfg.clips)
         gl_probe = None
         if cfg.video:  # the GL probe (a subprocess, ~1.5 s) runs while the env and runner are built
             from concurrent.futures import ThreadPoolExecutor
