@@ -8,6 +8,7 @@ as the position target, with ``ACTION_SCALE = 0.25 * effort_limit / kp``.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import re
@@ -209,3 +210,22 @@ G1_ENTITY_CFG = EntityCfg(
     soft_joint_pos_limit_factor=SOFT_JOINT_POS_LIMIT_FACTOR,
 )
 """The G1 as a scene entity; the scene adds ``actuators`` to the bare spec."""
+
+
+def g1_spec_with_sole_priority() -> mujoco.MjSpec:
+    """The bare G1 whose soles take precedence in contacts (MuJoCo geom priority 1).
+
+    Without it a contact's friction is the larger of the two geoms', so the terrain's 1.0 would hide
+    every randomized sole friction below 1.0.
+    """
+    spec = g1_spec(with_actuators=False)
+    for name in (n for side in FOOT_GEOM_NAMES for n in side):
+        spec.geom(name).priority = 1
+    return spec
+
+
+G1_SOLE_PRIORITY_CFG = dataclasses.replace(G1_ENTITY_CFG, spec_fn=g1_spec_with_sole_priority)
+"""The G1 entity whose soles set the contact's friction: the tracking and velocity tasks', whose events
+randomize the sole friction (``SOLE_COLLISION_PATTERN``)."""
+SOLE_COLLISION_PATTERN = r".*_foot\d_collision"
+"""The sole capsules' geom names (``FOOT_GEOM_NAMES``) as a pattern, for the friction randomization."""

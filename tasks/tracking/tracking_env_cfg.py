@@ -9,7 +9,6 @@ step dt, so a perfect 10 s episode returns ``(0.5 + 0.5 + 4 x 1.0) x 10 = 50``.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 
 import mujoco
@@ -27,7 +26,9 @@ from locomimic.managers import (
     TerminationTermCfg,
     UniformNoiseCfg,
 )
-from locomimic.robots.unitree_g1 import ACTION_SCALE, FOOT_GEOM_NAMES, G1_ENTITY_CFG, g1_spec
+from locomimic.robots.unitree_g1 import (
+    ACTION_SCALE, G1_ENTITY_CFG, G1_SOLE_PRIORITY_CFG, SOLE_COLLISION_PATTERN, g1_spec,
+)
 from locomimic.motions.dataset import resolve_clips, select_clips
 from locomimic.scene import EntityCfg, InitialStateCfg, SceneCfg
 from locomimic.sim import SimulationCfg
@@ -92,22 +93,6 @@ def tracking_observations(state_estimation: bool = True) -> dict[str, Observatio
     }
 
 
-def g1_spec_with_sole_priority() -> mujoco.MjSpec:
-    """The bare G1 whose soles take precedence in contacts (MuJoCo geom priority 1).
-
-    Without it a contact's friction is the larger of the two geoms', so the terrain's 1.0 would hide
-    every randomized sole friction below 1.0.
-    """
-    spec = g1_spec(with_actuators=False)
-    for name in (n for side in FOOT_GEOM_NAMES for n in side):
-        spec.geom(name).priority = 1
-    return spec
-
-
-TRACKING_G1_CFG = dataclasses.replace(G1_ENTITY_CFG, spec_fn=g1_spec_with_sole_priority)
-"""The G1 of this task: the project's G1 with sole contact priority (for the friction randomization)."""
-
-
 class check_observation_dims:
     """Event (``reset``): on the first reset, fail unless the observation groups have ``expected`` widths.
 
@@ -137,7 +122,7 @@ class TrackingEnvCfg(ManagerBasedRlEnvCfg):
     motion_file: str | list[str] | None = None
     """Motion clip(s) to track: NPZ files, folders, globs or manifests (:mod:`locomimic.motions.dataset`); None:
     the embedded synthesized walk (made and cached on first use)."""
-    scene: SceneCfg = field(default_factory=lambda: SceneCfg(num_envs=4096, entities={"robot": TRACKING_G1_CFG}))
+    scene: SceneCfg = field(default_factory=lambda: SceneCfg(num_envs=4096, entities={"robot": G1_SOLE_PRIORITY_CFG}))
     """4096 worlds of the G1 with sole contact priority, on the plane."""
     sim: SimulationCfg = field(
         default_factory=lambda: SimulationCfg(timestep=0.005, iterations=10, ls_iterations=20, nconmax=35, njmax=250)
@@ -189,7 +174,7 @@ class TrackingEnvCfg(ManagerBasedRlEnvCfg):
             ),
             "foot_friction": EventTermCfg(
                 func=mdp.randomize_field, mode="startup",
-                params={"field": "geom_friction", "names": (r".*_foot\d_collision",), "operation": "abs",
+                params={"field": "geom_friction", "names": (SOLE_COLLISION_PATTERN,), "operation": "abs",
                         "columns": (0,), "ranges": (0.3, 1.2), "shared": True},
             ),
             "torso_com": EventTermCfg(

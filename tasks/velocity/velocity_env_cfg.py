@@ -7,11 +7,8 @@ task has one group too). The rough task adds a 1.6 m x 1.0 m height scan at 0.1 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
-
-import mujoco
 
 from locomimic import mdp
 from locomimic.envs import ManagerBasedRlEnvCfg
@@ -27,7 +24,7 @@ from locomimic.managers import (
     UniformNoiseCfg,
 )
 from locomimic.mdp.velocity_command import UniformVelocityCommandCfg, VelocityRangesCfg
-from locomimic.robots.unitree_g1 import ACTION_SCALE, FOOT_GEOM_NAMES, FOOT_SITE_NAMES, G1_ENTITY_CFG, g1_spec
+from locomimic.robots.unitree_g1 import ACTION_SCALE, FOOT_SITE_NAMES, G1_SOLE_PRIORITY_CFG, SOLE_COLLISION_PATTERN
 from locomimic.scene import SceneCfg, SceneEntityCfg, TerrainCfg
 from locomimic.sim import SimulationCfg
 from locomimic.terrains import (
@@ -87,16 +84,6 @@ def velocity_observations(height_scan: bool) -> dict[str, ObservationGroupCfg]:
     return {"policy": ObservationGroupCfg(terms=terms(noisy=True), enable_corruption=True)}
 
 
-def g1_spec_with_sole_priority() -> mujoco.MjSpec:
-    """The bare G1 whose soles take precedence in contacts, so a randomized sole friction is the contact's."""
-    spec = g1_spec(with_actuators=False)
-    for name in (n for side in FOOT_GEOM_NAMES for n in side):
-        spec.geom(name).priority = 1
-    return spec
-
-
-VELOCITY_G1_CFG = dataclasses.replace(G1_ENTITY_CFG, spec_fn=g1_spec_with_sole_priority)
-
 UNDESIRED_CONTACT_BODIES = (r".*_hip_.*_link", r".*_knee_link")
 _HIPS = SceneEntityCfg("robot", joint_names=(r".*_hip_yaw_joint", r".*_hip_roll_joint"))
 _ARMS = SceneEntityCfg("robot", joint_names=(r".*_shoulder_.*", r".*_elbow_joint", r".*_wrist_.*"))
@@ -111,7 +98,7 @@ is 0.23 m), ours: neither Isaac Lab's nor mjlab's G1 task ends on the base heigh
 
 @dataclass(kw_only=True)
 class VelocityFlatEnvCfg(ManagerBasedRlEnvCfg):
-    scene: SceneCfg = field(default_factory=lambda: SceneCfg(num_envs=4096, entities={"robot": VELOCITY_G1_CFG}))
+    scene: SceneCfg = field(default_factory=lambda: SceneCfg(num_envs=4096, entities={"robot": G1_SOLE_PRIORITY_CFG}))
     """4096 worlds of the G1 (sole contact priority) on the plane."""
     sim: SimulationCfg = field(
         default_factory=lambda: SimulationCfg(timestep=0.005, iterations=10, ls_iterations=20, nconmax=35, njmax=250)
@@ -196,7 +183,7 @@ class VelocityFlatEnvCfg(ManagerBasedRlEnvCfg):
             ),
             "foot_friction": EventTermCfg(
                 func=mdp.randomize_field, mode="startup",
-                params={"field": "geom_friction", "names": (r".*_foot\d_collision",), "operation": "abs",
+                params={"field": "geom_friction", "names": (SOLE_COLLISION_PATTERN,), "operation": "abs",
                         "columns": (0,), "ranges": (0.3, 1.2), "shared": True},
             ),
         }
@@ -208,7 +195,7 @@ class VelocityFlatEnvCfg(ManagerBasedRlEnvCfg):
 class VelocityRoughEnvCfg(VelocityFlatEnvCfg):
     scene: SceneCfg = field(
         default_factory=lambda: SceneCfg(
-            num_envs=4096, entities={"robot": VELOCITY_G1_CFG}, terrain=TerrainCfg(generator=rough_terrain_cfg())
+            num_envs=4096, entities={"robot": G1_SOLE_PRIORITY_CFG}, terrain=TerrainCfg(generator=rough_terrain_cfg())
         )
     )
     """4096 worlds on the generated rough terrain."""
