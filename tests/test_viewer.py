@@ -238,6 +238,37 @@ def test_pose_update_of_16_worlds_is_a_small_part_of_a_step():
         viewer.close()
 
 
+@needs_viser
+def test_velocity_tasks_show_each_world_s_command_as_an_arrow():
+    """Velocity-Flat-G1: one arrow per shown world, from above its root along the commanded xy velocity turned
+    by the base's yaw (the command is in the yaw frame)."""
+    from locomimic.cli.runners import build_env
+    from locomimic.utils import math as lm
+    from locomimic.viewer.web import ARROW_LIFT_M, WebViewer
+
+    env = build_env("Velocity-Flat-G1", "cpu", {"num_envs": 2}, seed=0)
+    viewer = WebViewer(env, "127.0.0.1", free_port())
+    try:
+        viewer.shown.value = 2
+        env.reset()
+        env.step(torch.zeros(env.num_envs, env.num_actions))
+        viewer.show(0.0)
+        viewer.flush()
+        points = np.asarray(viewer._arrows.points)  # [W, 2, 3]: start, end
+        robot = env.scene["robot"].data
+        command = env.command_manager.get_command("base_velocity")[:, :2]
+        yaw = lm.yaw_from_quat(robot.root_quat_w)
+        along = torch.stack([torch.cos(yaw) * command[:, 0] - torch.sin(yaw) * command[:, 1],
+                             torch.sin(yaw) * command[:, 0] + torch.cos(yaw) * command[:, 1]], -1)
+        offsets = viewer.offsets(2)
+        start = robot.root_pos_w.numpy() + offsets + np.array([0.0, 0.0, ARROW_LIFT_M])
+        assert points.shape == (2, 2, 3) and float(command.abs().max()) > 0  # some world is told to move
+        np.testing.assert_allclose(points[:, 0], start, atol=1e-5)
+        np.testing.assert_allclose(points[:, 1, :2] - points[:, 0, :2], along.numpy(), atol=1e-5)
+    finally:
+        viewer.close()
+
+
 def _sim_time(browser: Browser) -> float | None:
     match = re.search(r"sim time (\d+\.\d+) s", browser.text())
     return float(match.group(1)) if match else None
