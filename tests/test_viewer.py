@@ -148,6 +148,46 @@ def test_watch_pauses_steps_once_and_resets(cartpole, monkeypatch):
     assert env.episode_length_buf.tolist() == [5] * env.num_envs  # 8 steps, the last 5 after the reset
 
 
+def test_native_viewer_keys_drive_the_same_controls_and_show_one_world(cartpole, monkeypatch):
+    """Space pauses and resumes, the right arrow steps once (pausing), backspace resets; a frame copies the world's
+    qpos into the window's data. The window itself is MuJoCo's (a stand-in here: CI has no display)."""
+    import contextlib
+
+    from locomimic.viewer.native import KEY_BACKSPACE, KEY_RIGHT, KEY_SPACE, NativeViewer
+
+    class Window:  # what launch_passive returns, as far as the viewer uses it
+        def __init__(self, model, data, key_callback):
+            self.data, self.key, self.cam, self.synced = data, key_callback, mujoco.MjvCamera(), 0
+
+        def lock(self):
+            return contextlib.nullcontext()
+
+        def sync(self):
+            self.synced += 1
+
+        def is_running(self):
+            return True
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr("mujoco.viewer.launch_passive", Window)
+    viewer = NativeViewer(cartpole, world=1)
+    window, controls = viewer.handle, viewer.controls
+    window.key(KEY_SPACE)
+    assert controls.paused
+    window.key(KEY_SPACE)
+    assert not controls.paused
+    window.key(KEY_RIGHT)
+    assert controls.paused and controls.pending_steps == 1
+    window.key(KEY_BACKSPACE)
+    assert controls.reset
+    cartpole.step(torch.rand(cartpole.num_envs, cartpole.num_actions) * 2 - 1)
+    viewer.show(0.25)
+    np.testing.assert_array_equal(window.data.qpos, cartpole.sim.data.qpos[1].numpy())
+    assert window.data.time == 0.25 and window.synced == 1
+
+
 def run_play(argv: list[str], monkeypatch) -> int:
     from locomimic.cli import play
 
