@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 import torch
 
+from locomimic.deploy.kinematics import posed_frames
 from locomimic.motions.formats import MotionClip, MotionFormatError, load_csv, save_npz
 from locomimic.robots.unitree_g1 import JOINT_NAMES, g1_model
 from locomimic.utils.math import slerp
@@ -140,14 +141,13 @@ def body_states(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, body_
     ``body_ids`` at each frame's ``qpos [T, nq]`` / ``qvel [T, nv]``: the linear velocity of each body's
     frame origin and its angular velocity, from MuJoCo's ``cvel`` as the simulator's views read it."""
     num_frames, num_bodies = qpos.shape[0], len(body_ids)
-    data = mujoco.MjData(model)
     pos, quat = np.empty((num_frames, num_bodies, 3)), np.empty((num_frames, num_bodies, 4))
     lin_vel, ang_vel = np.empty((num_frames, num_bodies, 3)), np.empty((num_frames, num_bodies, 3))
     roots = model.body_rootid[body_ids]
-    frames = track(range(num_frames), "forward kinematics", unit="frame") if progress else range(num_frames)
-    for t in frames:
-        data.qpos[:], data.qvel[:] = qpos[t], qvel[t]
-        mujoco.mj_kinematics(model, data)
+    frames = posed_frames(model, qpos, qvel)
+    if progress:
+        frames = track(frames, "forward kinematics", total=num_frames, unit="frame")
+    for t, data in enumerate(frames):
         mujoco.mj_comPos(model, data)
         mujoco.mj_comVel(model, data)
         pos[t], quat[t] = data.xpos[body_ids], data.xquat[body_ids]

@@ -26,6 +26,7 @@ from typing import Sequence
 import mujoco
 import numpy as np
 
+from locomimic.deploy.frames import xyzw_to_wxyz
 from locomimic.deploy.motion_file import (  # noqa: F401  (re-exported: the training side's names)
     ARRAY_FIELDS,
     BODY_FIELDS,
@@ -184,7 +185,7 @@ def load_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             f"{source}:{lines[i]}: expected a unit root quaternion (columns 4-7, |q| within {QUAT_NORM_TOL:g} of 1), "
             f"found |q| = {norm[i]:.4g}"
         )
-    root_quat = quat_xyzw[:, [3, 0, 1, 2]] / norm[:, None]
+    root_quat = xyzw_to_wxyz(quat_xyzw) / norm[:, None]
     return table[:, 0:3].copy(), root_quat, table[:, 7:].copy()
 
 

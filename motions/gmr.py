@@ -33,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+from locomimic.deploy.frames import wxyz_to_xyzw, xyzw_to_wxyz
+from locomimic.deploy.kinematics import clip_forward_kinematics
 from locomimic.deploy.motion_file import QUAT_NORM_TOL, MotionFormatError
 from locomimic.deploy.motion_layout import FK_POS_TOLERANCE
 
@@ -168,7 +170,7 @@ def read_gmr(path: str | Path, quat_order: str = "xyzw") -> GmrMotion:
         raise MotionFormatError(f"{source}: key root_rot: expected unit quaternions (|q| within {QUAT_NORM_TOL:g} "
                                 f"of 1), found |q| = {norm[frame]:.4g} at frame {frame}")
     raw_rot = raw_rot / norm[:, None]
-    root_quat = raw_rot[:, [3, 0, 1, 2]] if quat_order == "xyzw" else raw_rot
+    root_quat = xyzw_to_wxyz(raw_rot) if quat_order == "xyzw" else raw_rot
 
     local, names = payload.get("local_body_pos"), payload.get("link_body_list")
     if local is not None:
@@ -234,7 +236,7 @@ def _tilt_note(motion: GmrMotion) -> str:
         return float(np.mean(1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2) < TILT_LIMIT))
 
     other = "wxyz" if motion.quat_order == "xyzw" else "xyzw"
-    reread = motion.root_quat[:, [1, 2, 3, 0]] if other == "wxyz" else motion.root_quat[:, [3, 0, 1, 2]]
+    reread = wxyz_to_xyzw(motion.root_quat) if other == "wxyz" else xyzw_to_wxyz(motion.root_quat)
     this_way, other_way = tilted(motion.root_quat), tilted(reread)
     if this_way <= 0.5 or other_way >= 0.5:
         return ""
@@ -305,12 +307,7 @@ def check_local_body_pos(motion: GmrMotion, model, joint_names) -> GmrCheck | No
     qpos[:, root_adr:root_adr + 7] = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
     qpos[:, joint_adr] = motion.joint_pos
     file_ids, model_ids = [i for i, _ in checked], [b for _, b in checked]
-    data = mujoco.MjData(model)
-    xpos = np.empty((motion.num_frames, len(checked), 3))
-    for t in range(motion.num_frames):
-        data.qpos[:] = qpos[t]
-        mujoco.mj_kinematics(model, data)
-        xpos[t] = data.xpos[model_ids]
+    xpos, _ = clip_forward_kinematics(model, qpos, model_ids)
     err = np.linalg.norm(xpos - motion.local_body_pos[:, file_ids], axis=-1)  # [T, B]
     frame, body = np.unravel_index(int(np.argmax(err)), err.shape)
     return GmrCheck(num_frames=motion.num_frames, num_bodies=len(checked), body=motion.body_names[file_ids[body]],

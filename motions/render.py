@@ -17,6 +17,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from locomimic.deploy.kinematics import posed_frames
 from locomimic.motions.formats import MotionClip, load_npz
 from locomimic.utils.files import atomic_path
 from locomimic.utils.gl import GHOST_RGBA, offscreen_renderer
@@ -140,7 +141,6 @@ def render_clip(
 
     robot = _robot_for(clip)
     model = _render_model(robot, ghost_clip is not None)
-    data = mujoco.MjData(model)
     qpos = np.repeat(model.qpos0[None], clip.num_frames, 0)  # [T, nq]
     _fill_qpos(qpos, model, robot, clip)
     if ghost_clip is not None:
@@ -157,9 +157,7 @@ def render_clip(
     camera.distance, camera.azimuth, camera.elevation = CAMERA_DISTANCE, CAMERA_AZIMUTH, CAMERA_ELEVATION
     def images() -> Iterator[np.ndarray]:  # one frame at a time: a minute of 640 x 480 frames is 2.8 GB
         with offscreen_renderer(model, width, height) as renderer:
-            for i in indices:
-                data.qpos[:] = qpos[i]
-                mujoco.mj_kinematics(model, data)
+            for i, data in zip(indices, posed_frames(model, qpos[indices])):
                 camera.lookat[:] = lookat[i]
                 renderer.update_scene(data, camera)
                 yield renderer.render()

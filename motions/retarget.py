@@ -44,6 +44,7 @@ import mujoco
 import numpy as np
 import torch
 
+from locomimic.deploy.kinematics import posed_frames
 from locomimic.motions.convert import clip_from_qpos, resample
 from locomimic.motions.formats import MotionClip, MotionFormatError, load_csv, save_npz
 from locomimic.utils.math import quat_box_minus
@@ -305,13 +306,9 @@ def foot_contact_report(clip: MotionClip, contact_height: float = 0.01) -> dict[
     from locomimic.robots import myofullbody as mf
 
     model = mf.myofullbody_model("full")
-    data = mujoco.MjData(model)
-    qpos = _qpos_from_clip(clip, model)
     heights = np.empty((clip.num_frames, 2))
     heel = np.empty((clip.num_frames, 2, 3))
-    for t in range(clip.num_frames):
-        data.qpos[:] = qpos[t]
-        mujoco.mj_kinematics(model, data)
+    for t, data in enumerate(posed_frames(model, _qpos_from_clip(clip, model))):
         heights[t] = mf.sole_heights(model, data)
         heel[t] = data.xpos[[model.body("calcn_l").id, model.body("calcn_r").id]]
     speed = np.linalg.norm(np.gradient(heel[..., :2], 1.0 / clip.fps, axis=0), axis=-1)  # [T, 2]

@@ -1,4 +1,5 @@
-"""Rotation helpers in numpy for the deployment path, quaternions ``wxyz`` over the last axis.
+"""Rotation helpers in numpy for the deployment path, quaternions ``wxyz`` over the last axis (and the
+one conversion from and to ``xyzw``, for the formats that store it).
 
 They mirror :mod:`locomimic.utils.math` (the training side, in torch) formula for formula, because
 the deployment loop must not import torch; ``tests/test_deploy.py`` checks the observations and
@@ -8,6 +9,16 @@ tracking errors built from them against the env's.
 from __future__ import annotations
 
 import numpy as np
+
+
+def xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
+    """``[..., 4]`` quaternions stored ``xyzw`` (scipy's, GMR's, CSV order) in MuJoCo's ``wxyz``: a copy."""
+    return q[..., [3, 0, 1, 2]]
+
+
+def wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
+    """``[..., 4]`` quaternions ``wxyz`` in ``xyzw`` order: a copy."""
+    return q[..., [1, 2, 3, 0]]
 
 
 def quat_conjugate(q: np.ndarray) -> np.ndarray:

@@ -34,7 +34,8 @@ from typing import Callable, NamedTuple, Sequence
 import mujoco
 import numpy as np
 
-from locomimic.deploy.frames import quat_apply, quat_error_magnitude
+from locomimic.deploy.frames import quat_apply, quat_error_magnitude, xyzw_to_wxyz
+from locomimic.deploy.kinematics import clip_forward_kinematics
 from locomimic.deploy.motion_file import QUAT_NORM_TOL, MotionFormatError, read_arrays, select_arrays, validate_arrays
 
 QUAT_ORDERS = ("auto", "wxyz", "xyzw")
@@ -200,9 +201,9 @@ def read_layout(arrays: dict[str, np.ndarray], source: str, model: mujoco.MjMode
         _run_check(layout, model, arrays, root, order, root_name)
 
     if layout.quat_order == "xyzw":  # converted once, here
-        arrays["body_quat_w"] = arrays["body_quat_w"][..., [3, 0, 1, 2]]
+        arrays["body_quat_w"] = xyzw_to_wxyz(arrays["body_quat_w"])
         if root is not None:
-            root[0][:, 3:] = root[0][:, [6, 3, 4, 5]]
+            root[0][:, 3:] = xyzw_to_wxyz(root[0][:, 3:])
     if root is not None and bodies is not None and root_name not in bodies:
         _add_root_body(arrays, root_name, *root)
         layout.num_bodies += 1
@@ -337,7 +338,7 @@ def _check(model: mujoco.MjModel, model_name: str, arrays: dict[str, np.ndarray]
     T = arrays["joint_pos"].shape[0]
     joints = arrays["joint_names"].tolist()
     bodies = arrays["body_names"].tolist()
-    wxyz = (lambda q: q) if order == "wxyz" else (lambda q: q[..., [3, 0, 1, 2]])  # noqa: E731
+    wxyz = np.asarray if order == "wxyz" else xyzw_to_wxyz
     free = [j for j in range(model.njnt) if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE)][0]
     root_adr = int(model.jnt_qposadr[free])
     columns, adrs = [], []
@@ -360,16 +361,11 @@ def _check(model: mujoco.MjModel, model_name: str, arrays: dict[str, np.ndarray]
         qpos[:, root_adr:root_adr + 3] = arrays["body_pos_w"][:, r]
         qpos[:, root_adr + 3:root_adr + 7] = wxyz(np.asarray(arrays["body_quat_w"][:, r], dtype=np.float64))
     qpos[:, adrs] = arrays["joint_pos"][:, columns]
-    data = mujoco.MjData(model)
-    xpos, xquat = np.empty((T, model.nbody, 3)), np.empty((T, model.nbody, 4))
-    for t in range(T):
-        data.qpos[:] = qpos[t]
-        mujoco.mj_kinematics(model, data)
-        xpos[t], xquat[t] = data.xpos, data.xquat
+    xpos, xquat = clip_forward_kinematics(model, qpos, model_ids)  # [T, B, 3], [T, B, 4]
     stored_pos = np.asarray(arrays["body_pos_w"][:, file_ids], dtype=np.float64)
     stored_quat = wxyz(np.asarray(arrays["body_quat_w"][:, file_ids], dtype=np.float64))
-    pos_err = np.linalg.norm(xpos[:, model_ids] - stored_pos, axis=-1)  # [T, B]
-    rot_err = quat_error_magnitude(xquat[:, model_ids], stored_quat)  # [T, B]
+    pos_err = np.linalg.norm(xpos - stored_pos, axis=-1)  # [T, B]
+    rot_err = quat_error_magnitude(xquat, stored_quat)  # [T, B]
     pf, pb = np.unravel_index(int(np.argmax(pos_err)), pos_err.shape)
     rf, rb = np.unravel_index(int(np.argmax(rot_err)), rot_err.shape)
     return KinematicCheck(
