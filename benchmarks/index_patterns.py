@@ -32,6 +32,8 @@ def _cases(n: int, dev: str) -> list[tuple[str, callable, callable]]:
     a = torch.randint(frames, (n,), generator=g).to(dev)
     per_clip, clip_ids = torch.randint(1, 9, (1,), generator=g).to(dev), torch.zeros(n, dtype=torch.long, device=dev)
     qpos = rnd(n, 36)
+    joints, joint_list = rnd(n, 29), [1, 2, 7, 8]  # a SceneEntityCfg's resolved joint ids (a Python list)
+    geom_column, contact_geom = torch.randint(-1, 30, (71,), generator=g).to(dev), torch.randint(71, (35 * n, 2), generator=g).to(dev)
     w = torch.arange(0, n, 4, device=dev)
     return [
         ("robot body_pos_w[:, ids] (view [N,30,3])", lambda: body_pos[:, tracked], lambda: body_pos.index_select(1, tracked)),
@@ -44,6 +46,10 @@ def _cases(n: int, dev: str) -> list[tuple[str, callable, callable]]:
         ("library body_quat_w[a] ([F,15,4])", lambda: lib_quat[a], lambda: lib_quat.index_select(0, a)),
         ("library joint_pos[a] ([F,29])", lambda: lib_joint[a], lambda: lib_joint.index_select(0, a)),
         ("per-clip table[clip_ids] ([C])", lambda: per_clip[clip_ids], lambda: per_clip.index_select(0, clip_ids)),
+        ("joint_pos[:, list] ([N,29])", lambda: joints[:, joint_list],
+         lambda: joints.index_select(1, torch.tensor(joint_list, device=dev))),
+        ("geom_column[geom[:, side]] ([71], 35 N)", lambda: geom_column[contact_geom[:, 0]],
+         lambda: geom_column.index_select(0, contact_geom[:, 0])),
         ("qpos[:, slice] ([N,36])", lambda: qpos[:, 7:36], lambda: qpos.narrow(1, 7, 29)),
         ("xquat[w[:, None], ids] ([N,31,4])", lambda: xquat[w[:, None], tracked],
          lambda: xquat.index_select(0, w).index_select(1, tracked)),

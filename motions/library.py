@@ -110,25 +110,23 @@ class MotionLibrary:
     ) -> MotionState:
         """The stored frames ``frame_ids [N]`` (clamped to each clip) of clips ``clip_ids [N]``, or with
         ``alpha [N]`` in [0, 1] the point that far towards the next frame: lerp, slerp for orientations."""
-        last = self.num_frames.index_select(0, clip_ids) - 1
+        last = self.num_frames[clip_ids] - 1
         i0 = torch.minimum(frame_ids.clamp_min(0), last)
-        offsets = self.frame_offsets.index_select(0, clip_ids)
-        a = offsets + i0
-        at = lambda x, i: x.index_select(0, i)  # noqa: E731  (x[i] costs about twice as much on the CPU)
+        a = self.frame_offsets[clip_ids] + i0
         if alpha is None:
             return MotionState(
-                at(self.joint_pos, a), at(self.joint_vel, a), at(self.body_pos_w, a), at(self.body_quat_w, a),
-                at(self.body_lin_vel_w, a), at(self.body_ang_vel_w, a),
+                self.joint_pos[a], self.joint_vel[a], self.body_pos_w[a], self.body_quat_w[a],
+                self.body_lin_vel_w[a], self.body_ang_vel_w[a],
             )
-        b = offsets + torch.minimum(i0 + 1, last)
+        b = self.frame_offsets[clip_ids] + torch.minimum(i0 + 1, last)
         w2 = alpha[:, None]
         w3 = alpha[:, None, None]
-        lerp = lambda x, w: torch.lerp(at(x, a), at(x, b), w)  # noqa: E731
+        lerp = lambda x, w: torch.lerp(x[a], x[b], w)  # noqa: E731
         return MotionState(
             lerp(self.joint_pos, w2),
             lerp(self.joint_vel, w2),
             lerp(self.body_pos_w, w3),
-            slerp(at(self.body_quat_w, a), at(self.body_quat_w, b), w3),
+            slerp(self.body_quat_w[a], self.body_quat_w[b], w3),
             lerp(self.body_lin_vel_w, w3),
             lerp(self.body_ang_vel_w, w3),
         )

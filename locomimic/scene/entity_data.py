@@ -11,16 +11,23 @@ from typing import TYPE_CHECKING
 import torch
 
 from locomimic.utils import math as lm
-from locomimic.utils.indexing import as_index, take
 
 if TYPE_CHECKING:
     from locomimic.scene.entity import Entity
 
 
+def _index(ids: list[int], device) -> slice | torch.Tensor:
+    """Consecutive ids as a ``slice`` (indexing with it is a free view, not a gather kernel), others
+    as a long tensor."""
+    if ids and ids == list(range(ids[0], ids[0] + len(ids))):
+        return slice(ids[0], ids[0] + len(ids))
+    return torch.tensor(ids, dtype=torch.long, device=device)
+
+
 def _roots(roots: list[int], device) -> slice | torch.Tensor:
     """Index of the subtree com that ``cvel`` of each body refers to: one root (an entity is one
     kinematic tree) as a length-1 slice that broadcasts over the bodies (no gather)."""
-    return slice(roots[0], roots[0] + 1) if len(set(roots)) == 1 else as_index(roots, device)
+    return slice(roots[0], roots[0] + 1) if len(set(roots)) == 1 else _index(roots, device)
 
 
 class EntityData:
@@ -36,17 +43,17 @@ class EntityData:
         self._d = sim.data
         self.entity = entity
         self.num_envs = sim.num_envs
-        self.body_ids = as_index(entity.body_ids, dev)
-        self.joint_qpos_adr = as_index(entity.joint_qpos_adr, dev)
-        self.joint_dof_adr = as_index(entity.joint_dof_adr, dev)
-        self.actuator_ids = as_index(entity.actuator_ids, dev)
-        self.actuator_joint_ids = as_index(entity.actuator_joint_ids, dev)
-        self.site_ids = as_index(entity.site_ids, dev)
+        self.body_ids = _index(entity.body_ids, dev)
+        self.joint_qpos_adr = _index(entity.joint_qpos_adr, dev)
+        self.joint_dof_adr = _index(entity.joint_dof_adr, dev)
+        self.actuator_ids = _index(entity.actuator_ids, dev)
+        self.actuator_joint_ids = _index(entity.actuator_joint_ids, dev)
+        self.site_ids = _index(entity.site_ids, dev)
         model = sim.mj_model
         self.root_subtree = int(model.body_rootid[entity.root_body_id])
         self._body_roots = _roots(model.body_rootid[entity.body_ids].tolist(), dev)
         site_bodies = model.site_bodyid[entity.site_ids].tolist()
-        self._site_bodies = as_index(site_bodies, dev)
+        self._site_bodies = _index(site_bodies, dev)
         self._site_roots = _roots(model.body_rootid[site_bodies].tolist(), dev)
         n = self.num_envs
         self.default_joint_pos = torch.tensor(entity.default_joint_pos_list, device=dev).repeat(n, 1)
@@ -102,59 +109,59 @@ class EntityData:
     # ------------------------------------------------------------------ bodies
     @property
     def body_pos_w(self) -> torch.Tensor:  # [N, B, 3]
-        return take(self._d.xpos, self.body_ids)
+        return self._d.xpos[:, self.body_ids]
 
     @property
     def body_quat_w(self) -> torch.Tensor:  # [N, B, 4]
-        return take(self._d.xquat, self.body_ids)
+        return self._d.xquat[:, self.body_ids]
 
     @property
     def body_ang_vel_w(self) -> torch.Tensor:  # [N, B, 3]
-        return take(self._d.cvel, self.body_ids)[..., :3]
+        return self._d.cvel[:, self.body_ids, :3]
 
     @property
     def body_lin_vel_w(self) -> torch.Tensor:  # [N, B, 3]
         # cvel's linear part is the velocity of the point at the subtree com of the body's root
-        cvel = take(self._d.cvel, self.body_ids)
-        offset = self.body_pos_w - take(self._d.subtree_com, self._body_roots)
+        cvel = self._d.cvel[:, self.body_ids]
+        offset = self.body_pos_w - self._d.subtree_com[:, self._body_roots]
         return cvel[..., 3:] + torch.cross(cvel[..., :3], offset, dim=-1)
 
     @property
     def site_pos_w(self) -> torch.Tensor:  # [N, S, 3]
-        return take(self._d.site_xpos, self.site_ids)
+        return self._d.site_xpos[:, self.site_ids]
 
     @property
     def site_mat_w(self) -> torch.Tensor:  # [N, S, 3, 3], columns are the site axes in the world frame
-        return take(self._d.site_xmat, self.site_ids)
+        return self._d.site_xmat[:, self.site_ids]
 
     @property
     def site_lin_vel_w(self) -> torch.Tensor:  # [N, S, 3]
         """Linear velocity of each site's point (what a velocimeter there measures, before rotating)."""
-        cvel = take(self._d.cvel, self._site_bodies)
-        offset = self.site_pos_w - take(self._d.subtree_com, self._site_roots)
+        cvel = self._d.cvel[:, self._site_bodies]
+        offset = self.site_pos_w - self._d.subtree_com[:, self._site_roots]
         return cvel[..., 3:] + torch.cross(cvel[..., :3], offset, dim=-1)
 
     # ------------------------------------------------------------------ joints
     @property
     def joint_pos(self) -> torch.Tensor:  # [N, J]
-        return take(self._d.qpos, self.joint_qpos_adr)
+        return self._d.qpos[:, self.joint_qpos_adr]
 
     @property
     def joint_vel(self) -> torch.Tensor:  # [N, J]
-        return take(self._d.qvel, self.joint_dof_adr)
+        return self._d.qvel[:, self.joint_dof_adr]
 
     @property
     def joint_acc(self) -> torch.Tensor:
-        return take(self._d.qacc, self.joint_dof_adr)
+        return self._d.qacc[:, self.joint_dof_adr]
 
     @property
     def applied_torque(self) -> torch.Tensor:  # [N, J]
         """The actuators' generalized force on each joint [N m or N] (``qfrc_actuator`` at its dof)."""
-        return take(self._d.qfrc_actuator, self.joint_dof_adr)
+        return self._d.qfrc_actuator[:, self.joint_dof_adr]
 
     @property
     def actuator_force(self) -> torch.Tensor:  # [N, A]
-        return take(self._d.actuator_force, self.actuator_ids)
+        return self._d.actuator_force[:, self.actuator_ids]
 
     # ------------------------------------------------------------------ writes (masked, no host sync)
     def write_root_state(

@@ -50,23 +50,17 @@ class SceneEntityCfg:
     joint_names: tuple[str, ...] | None = None
     """Regexes (full match) of the joints; None: all of them."""
     body_ids: list[int] | slice = field(default_factory=lambda: slice(None))
-    """Set by :meth:`resolve`: indices into the entity's bodies (``slice(None)``: all; consecutive ones as a slice)."""
+    """Set by :meth:`resolve`: indices into the entity's bodies (``slice(None)``: all)."""
     joint_ids: list[int] | slice = field(default_factory=lambda: slice(None))
-    """Set by :meth:`resolve`: indices into the entity's joints (``slice(None)``: all; consecutive ones as a slice)."""
+    """Set by :meth:`resolve`: indices into the entity's joints (``slice(None)``: all)."""
 
     def resolve(self, scene: Scene) -> SceneEntityCfg:
         entity = scene[self.name]
         if self.body_names is not None:
-            self.body_ids = _as_slice(resolve_expr(self.body_names, entity.body_names, "body", f"entity {self.name!r}"))
+            self.body_ids = resolve_expr(self.body_names, entity.body_names, "body", f"entity {self.name!r}")
         if self.joint_names is not None:
-            self.joint_ids = _as_slice(resolve_expr(self.joint_names, entity.joint_names, "joint", f"entity {self.name!r}"))
+            self.joint_ids = resolve_expr(self.joint_names, entity.joint_names, "joint", f"entity {self.name!r}")
         return self
-
-
-def _as_slice(ids: list[int]) -> list[int] | slice:
-    """Consecutive ids as a ``slice``: the terms' ``x[:, ids]`` is then a view, not a gather of a list
-    (which on the CPU costs about 15x ``index_select``, and on CUDA copies the list to the device each call)."""
-    return ids if not ids or ids != list(range(ids[0], ids[0] + len(ids))) else slice(ids[0], ids[0] + len(ids))
 
 
 def _adopt_options(child: mujoco.MjSpec, parent: mujoco.MjSpec) -> None:

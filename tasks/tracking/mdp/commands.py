@@ -165,19 +165,19 @@ class MotionCommand(CommandTerm):
 
     @property
     def body_pos_w(self) -> torch.Tensor:  # [N, B, 3]
-        return self.ref.body_pos_w.index_select(1, self._motion_body_ids)
+        return self.ref.body_pos_w[:, self._motion_body_ids]
 
     @property
     def body_quat_w(self) -> torch.Tensor:  # [N, B, 4]
-        return self.ref.body_quat_w.index_select(1, self._motion_body_ids)
+        return self.ref.body_quat_w[:, self._motion_body_ids]
 
     @property
     def body_lin_vel_w(self) -> torch.Tensor:  # [N, B, 3]
-        return self.ref.body_lin_vel_w.index_select(1, self._motion_body_ids)
+        return self.ref.body_lin_vel_w[:, self._motion_body_ids]
 
     @property
     def body_ang_vel_w(self) -> torch.Tensor:  # [N, B, 3]
-        return self.ref.body_ang_vel_w.index_select(1, self._motion_body_ids)
+        return self.ref.body_ang_vel_w[:, self._motion_body_ids]
 
     def _alignment(self) -> tuple[torch.Tensor, torch.Tensor]:
         """Shift ``[N, 1, 3]`` and heading turn ``[N, 1, 4]`` taking the reference anchor to the robot's."""
@@ -210,19 +210,19 @@ class MotionCommand(CommandTerm):
 
     @property
     def robot_body_pos_w(self) -> torch.Tensor:  # [N, B, 3]
-        return self.robot.data.body_pos_w.index_select(1, self._robot_body_ids)
+        return self.robot.data.body_pos_w[:, self._robot_body_ids]
 
     @property
     def robot_body_quat_w(self) -> torch.Tensor:  # [N, B, 4]
-        return self.robot.data.body_quat_w.index_select(1, self._robot_body_ids)
+        return self.robot.data.body_quat_w[:, self._robot_body_ids]
 
     @property
     def robot_body_lin_vel_w(self) -> torch.Tensor:  # [N, B, 3]
-        return self.robot.data.body_lin_vel_w.index_select(1, self._robot_body_ids)
+        return self.robot.data.body_lin_vel_w[:, self._robot_body_ids]
 
     @property
     def robot_body_ang_vel_w(self) -> torch.Tensor:  # [N, B, 3]
-        return self.robot.data.body_ang_vel_w.index_select(1, self._robot_body_ids)
+        return self.robot.data.body_ang_vel_w[:, self._robot_body_ids]
 
     @property
     def sampling_probabilities(self) -> torch.Tensor:
@@ -234,21 +234,21 @@ class MotionCommand(CommandTerm):
     def _ticks(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Each world's clock exactly, in ``1 / den`` frames of its clip: ``(ticks, den, end)``, all
         ``[N]`` long, with ``end`` the clip's last frame in ticks."""
-        den = self._step_den.index_select(0, self.clip_ids)
-        ticks = self.start_frame * den + self.steps * self._step_num.index_select(0, self.clip_ids)
-        return ticks, den, (self.motion.num_frames.index_select(0, self.clip_ids) - 1) * den
+        den = self._step_den[self.clip_ids]
+        ticks = self.start_frame * den + self.steps * self._step_num[self.clip_ids]
+        return ticks, den, (self.motion.num_frames[self.clip_ids] - 1) * den
 
     @property
     def motion_time(self) -> torch.Tensor:
         """Seconds since the first frame of each world's clip, ``[N]`` float64; held at the clip's end."""
         ticks, den, end = self._ticks()
-        return torch.minimum(ticks, end).double() / (den * self.motion.fps.index_select(0, self.clip_ids).double())
+        return torch.minimum(ticks, end).double() / (den * self.motion.fps[self.clip_ids].double())
 
     def set_motion_time(self, times: torch.Tensor, env_mask: torch.Tensor | None = None) -> None:
         """Restart the clocks of ``env_mask`` (default all) at ``times [N]`` seconds of their clips, rounded
         to the nearest frame (BeyondMimic starts episodes on frames too), and read the reference there."""
-        frame = (times.double() * self.motion.fps.index_select(0, self.clip_ids).double()).round().long().clamp_min(0)
-        frame = torch.minimum(frame, self.motion.num_frames.index_select(0, self.clip_ids) - 1)
+        frame = (times.double() * self.motion.fps[self.clip_ids].double()).round().long().clamp_min(0)
+        frame = torch.minimum(frame, self.motion.num_frames[self.clip_ids] - 1)
         mask = torch.ones_like(self.steps, dtype=torch.bool) if env_mask is None else env_mask
         self.start_frame.copy_(torch.where(mask, frame, self.start_frame))
         self.steps.masked_fill_(mask, 0)

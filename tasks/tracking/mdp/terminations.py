@@ -48,5 +48,5 @@ class bad_body_height:
 
     def __call__(self, env, command_name: str, threshold: float, body_names: tuple[str, ...]) -> torch.Tensor:
         cmd: MotionCommand = env.command_manager.get_term(command_name)
-        dz = (cmd.body_pos_w[..., 2] - cmd.robot_body_pos_w[..., 2]).index_select(1, self._ids)
+        dz = cmd.body_pos_w[:, self._ids, 2] - cmd.robot_body_pos_w[:, self._ids, 2]
         return (dz.abs() > threshold).any(-1)
