@@ -203,25 +203,3 @@ def test_interval_events_fire_per_env():
     counts = torch.stack(fired).sum(0)
     # step dt 0.02 s: fires at ~0.06 s and ~0.12 s -> twice in 6 steps, in every world
     assert (counts == 2).all()
-
-
-def test_resolved_entity_ids_index_without_a_host_copy_per_step():
-    """Consecutive ids resolve to a slice (a view), others to a long tensor on the env's device: a term's
-    ``x[:, ids]`` then makes no index tensor from a Python list at every step, and reads what the list did."""
-    import locomimic
-    from locomimic.scene import SceneEntityCfg
-
-    env = locomimic.make("Velocity-Flat-G1", num_envs=2, device="cpu")
-    data = env.scene["robot"].data
-    names = env.scene["robot"].joint_names
-    legs = SceneEntityCfg("robot", joint_names=(r"left_hip_.*", r"left_knee_joint")).resolve(env.scene)
-    rolls = SceneEntityCfg("robot", joint_names=(r".*_hip_roll_joint",)).resolve(env.scene)
-    assert isinstance(legs.joint_ids, slice)
-    assert isinstance(rolls.joint_ids, torch.Tensor) and rolls.joint_ids.device == data.joint_pos.device
-    expected = [names.index("left_hip_roll_joint"), names.index("right_hip_roll_joint")]
-    assert torch.equal(data.joint_pos[:, rolls.joint_ids], data.joint_pos[:, expected])
-    hips = env.cfg.rewards["posture_hips"].params["entity_cfg"]  # as the env's build resolved the task's term
-    assert isinstance(hips.joint_ids, torch.Tensor) and len(hips.joint_ids) == 4  # hip yaw and roll, both legs
-    from locomimic.tasks.velocity import velocity_env_cfg
-
-    assert hips is not velocity_env_cfg._HIPS and isinstance(velocity_env_cfg._HIPS.joint_ids, slice)  # unresolved

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import inspect
 from typing import Any
 
@@ -12,12 +11,10 @@ from locomimic.scene import SceneEntityCfg
 
 
 def resolve_params(params: dict[str, Any], env) -> dict[str, Any]:
-    """Resolve every :class:`SceneEntityCfg` in ``params`` against the env's scene, once. Each is replaced by a
-    resolved copy: a task's configs share module-level ones, whose ids must not follow the last env built (its
-    device)."""
-    for key, value in params.items():
+    """Resolve every :class:`SceneEntityCfg` in ``params`` against the env's scene, once."""
+    for value in params.values():
         if isinstance(value, SceneEntityCfg):
-            params[key] = dataclasses.replace(value).resolve(env.scene)
+            value.resolve(env.scene)
     return params
 
 

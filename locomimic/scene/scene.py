@@ -7,17 +7,12 @@ code names bodies and joints as the robot's MJCF does.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import mujoco
 
 from locomimic.scene.entity import Entity, EntityCfg, add_pd_actuators, resolve_expr
-from locomimic.scene.entity_data import as_index
 from locomimic.terrains.terrain_cfg import TerrainGeneratorCfg
 from locomimic.utils.validation import at_least, non_negative
-
-if TYPE_CHECKING:
-    import torch
 
 
 @dataclass(kw_only=True)
@@ -54,22 +49,17 @@ class SceneEntityCfg:
     """Regexes (full match) of the bodies; None: all of them."""
     joint_names: tuple[str, ...] | None = None
     """Regexes (full match) of the joints; None: all of them."""
-    body_ids: list[int] | slice | torch.Tensor = field(default_factory=lambda: slice(None))
+    body_ids: list[int] | slice = field(default_factory=lambda: slice(None))
     """Set by :meth:`resolve`: indices into the entity's bodies (``slice(None)``: all)."""
-    joint_ids: list[int] | slice | torch.Tensor = field(default_factory=lambda: slice(None))
+    joint_ids: list[int] | slice = field(default_factory=lambda: slice(None))
     """Set by :meth:`resolve`: indices into the entity's joints (``slice(None)``: all)."""
 
     def resolve(self, scene: Scene) -> SceneEntityCfg:
-        """Match the names; once the simulator exists the ids become what terms index with, ``x[:, ids]``:
-        a slice where they are consecutive (a view), else a long tensor on the simulator's device (a Python
-        list would be copied to the device at every step's gather)."""
         entity = scene[self.name]
-        device = None if entity.data is None else entity.data.device
-        index = (lambda ids: ids) if device is None else (lambda ids: as_index(ids, device))
         if self.body_names is not None:
-            self.body_ids = index(resolve_expr(self.body_names, entity.body_names, "body", f"entity {self.name!r}"))
+            self.body_ids = resolve_expr(self.body_names, entity.body_names, "body", f"entity {self.name!r}")
         if self.joint_names is not None:
-            self.joint_ids = index(resolve_expr(self.joint_names, entity.joint_names, "joint", f"entity {self.name!r}"))
+            self.joint_ids = resolve_expr(self.joint_names, entity.joint_names, "joint", f"entity {self.name!r}")
         return self
 
 
