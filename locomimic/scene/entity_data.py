@@ -16,7 +16,7 @@ if TYPE_CHECKING:
     from locomimic.scene.entity import Entity
 
 
-def _index(ids: list[int], device) -> slice | torch.Tensor:
+def as_index(ids: list[int], device) -> slice | torch.Tensor:
     """Consecutive ids as a ``slice`` (indexing with it is a free view, not a gather kernel), others
     as a long tensor."""
     if ids and ids == list(range(ids[0], ids[0] + len(ids))):
@@ -27,7 +27,7 @@ def _index(ids: list[int], device) -> slice | torch.Tensor:
 def _roots(roots: list[int], device) -> slice | torch.Tensor:
     """Index of the subtree com that ``cvel`` of each body refers to: one root (an entity is one
     kinematic tree) as a length-1 slice that broadcasts over the bodies (no gather)."""
-    return slice(roots[0], roots[0] + 1) if len(set(roots)) == 1 else _index(roots, device)
+    return slice(roots[0], roots[0] + 1) if len(set(roots)) == 1 else as_index(roots, device)
 
 
 class EntityData:
@@ -43,17 +43,17 @@ class EntityData:
         self._d = sim.data
         self.entity = entity
         self.num_envs = sim.num_envs
-        self.body_ids = _index(entity.body_ids, dev)
-        self.joint_qpos_adr = _index(entity.joint_qpos_adr, dev)
-        self.joint_dof_adr = _index(entity.joint_dof_adr, dev)
-        self.actuator_ids = _index(entity.actuator_ids, dev)
-        self.actuator_joint_ids = _index(entity.actuator_joint_ids, dev)
-        self.site_ids = _index(entity.site_ids, dev)
+        self.body_ids = as_index(entity.body_ids, dev)
+        self.joint_qpos_adr = as_index(entity.joint_qpos_adr, dev)
+        self.joint_dof_adr = as_index(entity.joint_dof_adr, dev)
+        self.actuator_ids = as_index(entity.actuator_ids, dev)
+        self.actuator_joint_ids = as_index(entity.actuator_joint_ids, dev)
+        self.site_ids = as_index(entity.site_ids, dev)
         model = sim.mj_model
         self.root_subtree = int(model.body_rootid[entity.root_body_id])
         self._body_roots = _roots(model.body_rootid[entity.body_ids].tolist(), dev)
         site_bodies = model.site_bodyid[entity.site_ids].tolist()
-        self._site_bodies = _index(site_bodies, dev)
+        self._site_bodies = as_index(site_bodies, dev)
         self._site_roots = _roots(model.body_rootid[site_bodies].tolist(), dev)
         n = self.num_envs
         self.default_joint_pos = torch.tensor(entity.default_joint_pos_list, device=dev).repeat(n, 1)

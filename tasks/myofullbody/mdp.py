@@ -18,6 +18,7 @@ import torch
 from locomimic.managers.manager_term_config import ActionTermCfg
 from locomimic.scene import SceneEntityCfg
 from locomimic.scene.entity import resolve_expr
+from locomimic.scene.entity_data import as_index
 from locomimic.tasks.tracking.mdp.commands import MotionCommand, MotionCommandCfg
 
 _ROBOT = SceneEntityCfg("robot")
@@ -27,13 +28,6 @@ __all__ = [
     "motion_anchor_vel_exp", "motion_joint_pos_exp", "motion_joint_vel_exp", "muscle_activation",
     "muscle_activation_l2", "muscle_force", "muscle_length", "muscle_velocity",
 ]
-
-
-def _index(ids: list[int], device) -> slice | torch.Tensor:
-    """Consecutive ids as a slice (a free view of the simulator's buffer), others as a long tensor."""
-    if ids and ids == list(range(ids[0], ids[0] + len(ids))):
-        return slice(ids[0], ids[0] + len(ids))
-    return torch.tensor(ids, dtype=torch.long, device=device)
 
 
 def _muscles(env, entity_name: str) -> list[int]:
@@ -62,7 +56,7 @@ class MuscleExcitationAction:
         names = entity.actuator_names
         idx = [i for i in resolve_expr(cfg.muscle_names, names, "muscle", owner) if entity.actuator_ids[i] in muscles]
         self.muscle_names = [names[i] for i in idx]
-        self._ctrl_ids = _index([entity.actuator_ids[i] for i in idx], env.device)
+        self._ctrl_ids = as_index([entity.actuator_ids[i] for i in idx], env.device)
         self._ctrl = env.sim.data.ctrl
         self.raw_actions = torch.zeros(env.num_envs, len(idx), device=env.device)
         self.processed_actions = torch.zeros_like(self.raw_actions)
@@ -116,8 +110,8 @@ class _MuscleTerm:
     def __init__(self, cfg, env):
         ids = _muscles(env, cfg.params.get("entity_cfg", _ROBOT).name)
         model = env.sim.mj_model
-        self._actuators = _index(ids, env.device)
-        self._act = _index([int(model.actuator_actadr[a]) for a in ids], env.device)
+        self._actuators = as_index(ids, env.device)
+        self._act = as_index([int(model.actuator_actadr[a]) for a in ids], env.device)
 
     def __call__(self, env, entity_cfg: SceneEntityCfg = _ROBOT) -> torch.Tensor:
         raise NotImplementedError
