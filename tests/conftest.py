@@ -45,3 +45,14 @@ def single_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(threads)
+
+
+@pytest.fixture
+def no_env(monkeypatch):
+    """Building an env fails the test: each refused value must be caught before one exists."""
+    from locomimic.envs import ManagerBasedRlEnv
+
+    def built(*args, **kwargs):
+        raise AssertionError("an env was built before the bad value was refused")
+
+    monkeypatch.setattr(ManagerBasedRlEnv, "__init__", built)

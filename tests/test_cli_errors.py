@@ -38,15 +38,6 @@ def run_command(module, argv: list[str], monkeypatch) -> int:
     return e.value.code
 
 
-@pytest.fixture
-def no_env(monkeypatch):
-    """Building an env fails the test: each refused value must be caught before one exists."""
-    def built(*args, **kwargs):
-        raise AssertionError("an env was built before the bad value was refused")
-
-    monkeypatch.setattr(ManagerBasedRlEnv, "__init__", built)
-
-
 @pytest.mark.parametrize(("overrides", "message"), [
     (["iterations=0"], r"^iterations=0: expected a positive integer$"),
     (["iterations=-5"], r"^iterations=-5: expected a positive integer$"),

@@ -48,6 +48,16 @@ def test_the_metadata_carries_the_command_layout(velocity):
     assert set(json.loads(meta["termination_terms"])) == {"fell_over", "base_contact", "base_too_low"}
 
 
+
+def test_the_deploy_side_names_the_command_and_its_errors_as_the_env_does():
+    """deploy/ imports no torch, so it spells the velocity command's columns and error units again: kept equal."""
+    from locomimic.deploy.commands import VELOCITY_NAMES
+    from locomimic.deploy.metrics import VELOCITY_ERROR_UNITS
+    from locomimic.mdp.velocity_command import COMMAND_NAMES, UniformVelocityCommand
+
+    assert VELOCITY_NAMES == COMMAND_NAMES and VELOCITY_ERROR_UNITS == UniformVelocityCommand.error_units
+
+
 def test_velocity_observation_and_errors_equal_the_env_s(velocity):
     env, path = velocity
     gen = torch.Generator().manual_seed(0)

@@ -197,16 +197,6 @@ def run_play(argv: list[str], monkeypatch) -> int:
     return e.value.code
 
 
-@pytest.fixture
-def no_env(monkeypatch):
-    from locomimic.envs import ManagerBasedRlEnv
-
-    def built(*args, **kwargs):
-        raise AssertionError("an env was built before the bad value was refused")
-
-    monkeypatch.setattr(ManagerBasedRlEnv, "__init__", built)
-
-
 def test_unknown_viewer_is_one_line(no_env, monkeypatch, capsys):
     assert run_play(["task=Cartpole", "viewer=vr"], monkeypatch) == 2
     assert capsys.readouterr().err == "locomimic-play: error: viewer='vr': expected one of none, web, native\n"

@@ -62,10 +62,15 @@ def matrix_first_two_columns(q: np.ndarray) -> np.ndarray:
     return quat_to_matrix(q)[..., :, :2].reshape(q.shape[:-1] + (6,))
 
 
+def yaw_from_quat(q: np.ndarray) -> np.ndarray:
+    """The heading [rad] (rotation about world z) of ``q [..., 4]``."""
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
 def yaw_quat(q: np.ndarray) -> np.ndarray:
     """The heading (rotation about world z) part of ``q``."""
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    yaw = yaw_from_quat(q)
     zeros = np.zeros_like(yaw)
     return np.stack((np.cos(yaw / 2), zeros, zeros, np.sin(yaw / 2)), axis=-1)
 

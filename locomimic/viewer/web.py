@@ -25,6 +25,7 @@ import warnings
 import mujoco
 import numpy as np
 
+from locomimic.deploy.frames import quat_apply, yaw_quat
 from locomimic.viewer.geometry import model_meshes
 from locomimic.viewer.loop import PlayControls
 from locomimic.viewer.snapshot import Frame, SnapshotReader
@@ -49,12 +50,6 @@ SERIES_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564
 
 def _rgb255(rgba) -> tuple[int, int, int]:
     return tuple(int(round(255 * c)) for c in rgba[:3])
-
-
-def _yaw(quat_wxyz: np.ndarray) -> np.ndarray:
-    """Heading [rad] of ``[..., 4]`` wxyz quaternions."""
-    w, x, y, z = np.moveaxis(quat_wxyz, -1, 0)
-    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 class WebViewer:
@@ -247,10 +242,8 @@ class WebViewer:
         if frame.velocity_command is not None:
             root = self._column[self.root_body]
             start = frame.body_pos[:, root] + offsets + np.array([0.0, 0.0, ARROW_LIFT_M])
-            yaw = _yaw(frame.body_quat[:, root])
-            vx, vy = frame.velocity_command[:, 0], frame.velocity_command[:, 1]
-            step = np.stack([np.cos(yaw) * vx - np.sin(yaw) * vy, np.sin(yaw) * vx + np.cos(yaw) * vy,
-                             np.zeros_like(vx)], axis=-1)
+            planar = np.concatenate([frame.velocity_command[:, :2], np.zeros_like(frame.velocity_command[:, :1])], -1)
+            step = quat_apply(yaw_quat(frame.body_quat[:, root]), planar)  # the command is in the yaw frame
             points = np.stack([start, start + step], axis=1)  # [W, 2, 3]
             if self._arrows is None:
                 self._arrows = scene.add_arrows("/worlds/command", points, COMMAND_RGB, shaft_radius=0.015,

@@ -29,10 +29,10 @@ from locomimic.managers import (
 from locomimic.robots.unitree_g1 import (
     ACTION_SCALE, G1_ENTITY_CFG, G1_SOLE_PRIORITY_CFG, SOLE_COLLISION_PATTERN, g1_spec,
 )
-from locomimic.motions.dataset import resolve_clips, select_clips
 from locomimic.scene import EntityCfg, InitialStateCfg, SceneCfg
 from locomimic.sim import SimulationCfg
 from locomimic.tasks.tracking import mdp as tmdp
+from locomimic.tasks.tracking.mdp.commands import motion_dataset
 from locomimic.utils.gl import GHOST_RGBA
 
 COMMAND = "motion"
@@ -198,9 +198,7 @@ class TrackingEnvCfg(ManagerBasedRlEnvCfg):
         the clips are read)."""
         for term in self.commands.values():
             if isinstance(term, tmdp.MotionCommandCfg):
-                files = term.motion_file if term.motion_file is not None else self.motion_file
-                if files is not None:
-                    select_clips(resolve_clips(files), term.clips)
+                motion_dataset(term, self.motion_file, default_walk=False)
 
 
 def tracking_no_state_estimation_cfg() -> TrackingEnvCfg:

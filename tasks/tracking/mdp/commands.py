@@ -88,7 +88,7 @@ class MotionCommand(CommandTerm):
         self.anchor_body_name = cfg.anchor_body_name
         root = names[0]
         motion_bodies = list(dict.fromkeys((root, cfg.anchor_body_name, *cfg.body_names)))
-        self.clips: list[ClipSpec] = _dataset(cfg, env)
+        self.clips: list[ClipSpec] = motion_dataset(cfg, getattr(env.cfg, "motion_file", None))
         self.clip_names = [c.name for c in self.clips]
         """The clips' names, in clip id order (:attr:`clip_ids` index them)."""
         robot = functools.cache(self._robot_model)
@@ -347,11 +347,13 @@ class MotionCommand(CommandTerm):
         self._metric_table.copy_(torch.where(ending.unsqueeze(-1), self._metric_table, values))
 
 
-def _dataset(cfg: MotionCommandCfg, env) -> list[ClipSpec]:
-    """The command's clips: of its own ``motion_file``, else the env config's, else the embedded walk;
-    only those matching ``cfg.clips`` where it is set."""
-    files = cfg.motion_file if cfg.motion_file is not None else getattr(env.cfg, "motion_file", None)
+def motion_dataset(cfg: MotionCommandCfg, env_motion_file=None, default_walk: bool = True) -> list[ClipSpec] | None:
+    """The command's clips: of its own ``motion_file``, else the env config's ``env_motion_file``, else (with
+    ``default_walk``, else None) the embedded walk; only those matching ``cfg.clips`` where it is set."""
+    files = cfg.motion_file if cfg.motion_file is not None else env_motion_file
     if files is None:
+        if not default_walk:
+            return None
         from locomimic.motions.synth import default_walk_clip_path
 
         files = default_walk_clip_path()
